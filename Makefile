@@ -1,0 +1,48 @@
+# The course's two commands:  make lab  (open the course)  and  make test  (run every test).
+# Both create .venv and install environment.txt on first use; nothing is written outside this
+# folder and the system temp directory.
+PYTHON  ?= python3.11
+VENV    := .venv
+BIN     := $(VENV)/bin
+STAMP   := $(VENV)/.installed
+PORT    ?= 8888
+
+# Jupyter, IPython, matplotlib and pip keep their state here instead of the home folder.
+export JUPYTER_CONFIG_DIR  := $(CURDIR)/.cache/jupyter/config
+export JUPYTER_DATA_DIR    := $(CURDIR)/.cache/jupyter/data
+export JUPYTER_RUNTIME_DIR := $(CURDIR)/.cache/jupyter/runtime
+export IPYTHONDIR          := $(CURDIR)/.cache/ipython
+export MPLCONFIGDIR        := $(CURDIR)/.cache/matplotlib
+export PIP_CACHE_DIR       := $(or $(TMPDIR),/tmp)/kr5-olp-pip-cache
+export PYDEVD_DISABLE_FILE_VALIDATION := 1
+
+ROOT_FLAG := $(if $(filter 0,$(shell id -u)),--allow-root,)
+
+.PHONY: lab test install bench exercises site clean
+
+install: $(STAMP)
+
+$(STAMP): environment.txt pyproject.toml
+	@command -v $(PYTHON) >/dev/null || { echo "$(PYTHON) not found: install Python 3.11 or run make PYTHON=python3"; exit 1; }
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r environment.txt
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
+	touch $(STAMP)
+
+lab: $(STAMP)
+	$(BIN)/jupyter lab --notebook-dir=notebooks --ip=127.0.0.1 --port=$(PORT) --no-browser $(ROOT_FLAG)
+
+test: $(STAMP)
+	MPLBACKEND=Agg $(BIN)/python -m pytest $(PYTEST_ARGS)
+
+bench: $(STAMP)
+	for b in bench/*.py; do $(BIN)/python $$b || exit 1; done
+
+exercises: $(STAMP)
+	$(BIN)/python -m kr5lib.exercises solutions exercises
+
+site: $(STAMP)
+	MPLBACKEND=Agg $(BIN)/python -m kr5lib.site site
+
+clean:
+	rm -rf $(VENV) .cache site
