@@ -1,0 +1,517 @@
+"""Trajectories of the KR 5 arc: joint profiles, synchronised PTP, LIN and CIRC, limit checks.
+
+Seed sections 2.3 and 4.2.3 (eq. 2.3, 4.5, 4.6), Fig. 4.4 and 4.5, Table 4.1.
+
+One calling convention for every joint profile::
+
+    profile(q0, qf, duration, t, ...) -> Profile(q, qd, qdd, qddd)
+
+* ``q0``, ``qf`` and ``duration`` broadcast against each other: scalars, or one value per axis
+  (shape ``(6,)``), or any leading batch shape.  Their common shape is the *axes shape*.
+* ``t`` is an array of times in seconds; the result has shape ``t.shape + axes_shape``.
+  So ``t`` of shape ``(N,)`` and six axes give ``(N, 6)`` arrays.
+* The profile starts at ``t = 0`` and ends at ``t = duration``; before it the axis rests at
+  ``q0``, after it at ``qf`` (velocity, acceleration and jerk zero).  This makes the independent
+  axes of Fig. 4.5, each with its own duration, one call.
+* Units follow the input: degrees in, degrees, deg/s, deg/s^2 and deg/s^3 out (or mm, rad ...).
+
+Accelerations.  Table 4.1 gives ranges and speeds, not accelerations, and neither the seed nor
+the KR 5 arc data sheet publishes them.  The KR C2 controller derives the axis acceleration from
+the machine datum ``$RAISE_TIME`` (KR C2 Machine Data manual, section 2.1.47: the time in which
+an axis reaches its maximum speed; ``a_max = $ACC_AXIS% * v_max / $RAISE_TIME``).  We ASSUME
+``RAISE_TIME_S = 0.25`` s for every axis, so that at $ACC_AXIS = 100 % each axis reaches its
+Table 4.1 speed in a quarter of a second: ``AMAX = VMAX / 0.25`` deg/s^2 (lab column:
+768, 768, 1240, 1460, 2576, 4512 deg/s^2).  Change ``RAISE_TIME_S`` or pass ``amax`` to use
+other values.
+"""
+from collections import namedtuple
+
+import numpy as np
+
+__all__ = [
+    "Profile", "PROFILES", "RAISE_TIME_S", "axis_vmax", "axis_amax",
+    "cycloid", "cubic", "quintic", "cosine", "exponential", "trapezoid", "blended_trapezoid",
+    "peak_factors", "min_duration", "trapezoid_timing",
+    "PTPTiming", "ptp_timing", "ptp_sync", "ptp_independent",
+]
+
+Profile = namedtuple("Profile", "q qd qdd qddd")
+Profile.__doc__ = """Position, velocity, acceleration and jerk of a motion at the sample times.
+
+q (units), qd (units/s), qdd (units/s^2), qddd (units/s^3), all of one shape."""
+
+RAISE_TIME_S = 0.25
+"""ASSUMED time (s) in which an axis reaches its maximum speed at $ACC_AXIS = 100 % (see the
+module docstring: the KR C2 datum $RAISE_TIME; no published value for the KR 5 arc)."""
+
+
+def axis_vmax(column="lab"):
+    """Maximum axis speeds (6,) in deg/s from Table 4.1.
+
+    ``column="lab"`` is the speed with the lab's light gripper (192, 192, 310, 365, 644, 1128),
+    the one $VEL_AXIS percents refer to; ``column="rated"`` the rated-payload column.
+
+    >>> axis_vmax()
+    array([ 192.,  192.,  310.,  365.,  644., 1128.])
+    """
+    from kr5lib import kuka
+    if column == "lab":
+        return np.asarray(kuka.VMAX, float)
+    if column == "rated":
+        return np.asarray(kuka.VMAX_RATED, float)
+    raise ValueError(f"speed column must be 'lab' or 'rated', got {column!r}")
+
+
+def axis_amax(column="lab"):
+    """ASSUMED maximum axis accelerations (6,) in deg/s^2: Table 4.1 speed / RAISE_TIME_S.
+
+    >>> axis_amax()             # e.g. 192 deg/s reached in 0.25 s: 768 deg/s^2
+    array([ 768.,  768., 1240., 1460., 2576., 4512.])
+    """
+    return axis_vmax(column) / RAISE_TIME_S
+
+
+# ---------------------------------------------------------------------------------------------
+# Normalised shapes: s(tau) on tau in [0, 1] with s(0) = 0, s(1) = 1, and its tau-derivatives.
+
+def _broadcast_move(q0, qf, duration, t):
+    q0 = np.asarray(q0, float)
+    qf = np.asarray(qf, float)
+    duration = np.asarray(duration, float)
+    axes_shape = np.broadcast_shapes(q0.shape, qf.shape, duration.shape)
+    bad = ~(np.broadcast_to(duration, axes_shape) > 0) | ~np.isfinite(duration)
+    if np.any(bad):
+        i = tuple(int(k) for k in np.argwhere(bad)[0])
+        raise ValueError(f"duration must be a positive number of seconds, got "
+                         f"{np.broadcast_to(duration, axes_shape)[i]!r}"
+                         + (f" at axis index {i}" if i else ""))
+    t = np.asarray(t, float)
+    tt = t.reshape(t.shape + (1,) * len(axes_shape))
+    return q0, qf, duration, tt
+
+
+def _scale(q0, qf, duration, tt, shape_fn, *shape_args):
+    """Turn a normalised shape into a Profile in time, resting before 0 and after duration."""
+    tau = tt / duration
+    inside = (tau >= 0.0) & (tau <= 1.0)
+    s, s1, s2, s3 = shape_fn(np.clip(tau, 0.0, 1.0), *shape_args)
+    d = qf - q0
+    q = q0 + d * s
+    qd = np.where(inside, d * s1 / duration, 0.0)
+    qdd = np.where(inside, d * s2 / duration ** 2, 0.0)
+    qddd = np.where(inside, d * s3 / duration ** 3, 0.0)
+    return Profile(q, qd, qdd, qddd)
+
+
+def _cycloid_shape(tau):
+    w = 2.0 * np.pi
+    return (tau - np.sin(w * tau) / w,
+            1.0 - np.cos(w * tau),
+            w * np.sin(w * tau),
+            w * w * np.cos(w * tau))
+
+
+def cycloid(q0, qf, duration, t):
+    """Cycloidal profile, seed eq. 2.3 / 4.5 (position) and eq. 4.6 (velocity).
+
+    theta(t) = theta_o + (t/t_f - sin(2 pi t/t_f) / (2 pi)) (theta_f - theta_o)
+    Velocity and acceleration start and end at zero; the jerk jumps at the ends.
+    Peak velocity 2 (qf - q0) / T at T/2.
+
+    >>> p = cycloid(60.0, 120.0, 3.0, [0.0, 1.5, 3.0])   # seed Fig. 4.10: A3 60 -> 120 deg in 3 s
+    >>> p.q.round(6), p.qd.round(6)
+    (array([ 60.,  90., 120.]), array([ 0., 40.,  0.]))
+    """
+    return _scale(*_broadcast_move(q0, qf, duration, t), _cycloid_shape)
+
+
+def _cubic_shape(tau):
+    return 3 * tau ** 2 - 2 * tau ** 3, 6 * tau - 6 * tau ** 2, 6 - 12 * tau, np.full_like(tau, -12.0)
+
+
+def cubic(q0, qf, duration, t):
+    """Cubic polynomial with zero end velocities: s = 3 tau^2 - 2 tau^3 (tau = t / T).
+
+    The acceleration jumps at the ends (6 and -6 times (qf-q0)/T^2). Peak velocity 1.5 (qf-q0)/T.
+
+    >>> cubic(0.0, 10.0, 2.0, [0.0, 1.0, 2.0]).q
+    array([ 0.,  5., 10.])
+    """
+    return _scale(*_broadcast_move(q0, qf, duration, t), _cubic_shape)
+
+
+def _quintic_shape(tau):
+    return (10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5,
+            30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4,
+            60 * tau - 180 * tau ** 2 + 120 * tau ** 3,
+            60 - 360 * tau + 360 * tau ** 2)
+
+
+def quintic(q0, qf, duration, t):
+    """Quintic polynomial, zero end velocity AND acceleration: s = 10 tau^3 - 15 tau^4 + 6 tau^5.
+
+    Peak velocity 15/8 (qf-q0)/T at T/2.
+
+    >>> quintic(0.0, 8.0, 1.0, [0.0, 0.5, 1.0]).qd
+    array([ 0., 15.,  0.])
+    """
+    return _scale(*_broadcast_move(q0, qf, duration, t), _quintic_shape)
+
+
+def _cosine_shape(tau):
+    w = np.pi
+    return ((1 - np.cos(w * tau)) / 2, w / 2 * np.sin(w * tau),
+            w * w / 2 * np.cos(w * tau), -w ** 3 / 2 * np.sin(w * tau))
+
+
+def cosine(q0, qf, duration, t):
+    """Cosine (harmonic) profile: s = (1 - cos(pi tau)) / 2.
+
+    Zero end velocities; the acceleration jumps at the ends. Peak velocity pi/2 (qf-q0)/T.
+
+    >>> cosine(0.0, 2.0, 1.0, [0.0, 0.5, 1.0]).q
+    array([0., 1., 2.])
+    """
+    return _scale(*_broadcast_move(q0, qf, duration, t), _cosine_shape)
+
+
+def _bump(x):
+    """g(x) = exp(-1/x) for x > 0 (0 otherwise) and its first three derivatives."""
+    x = np.asarray(x, float)
+    pos = x > 0
+    xs = np.where(pos, x, 1.0)
+    g = np.where(pos, np.exp(-1.0 / xs), 0.0)
+    return (g, g / xs ** 2, g * (1 - 2 * xs) / xs ** 4, g * (6 * xs ** 2 - 6 * xs + 1) / xs ** 6)
+
+
+def _exponential_shape(tau):
+    u = _bump(tau)
+    v = _bump(1.0 - tau)
+    v = (v[0], -v[1], v[2], -v[3])                    # d/dtau of g(1 - tau)
+    w = [a + b for a, b in zip(u, v)]                 # w = u + v > 0 on [0, 1]
+    s0 = u[0] / w[0]
+    # Leibniz on s * w = u
+    s1 = (u[1] - s0 * w[1]) / w[0]
+    s2 = (u[2] - 2 * s1 * w[1] - s0 * w[2]) / w[0]
+    s3 = (u[3] - 3 * s2 * w[1] - 3 * s1 * w[2] - s0 * w[3]) / w[0]
+    return s0, s1, s2, s3
+
+
+def exponential(q0, qf, duration, t):
+    """Exponential smooth step: s = g(tau) / (g(tau) + g(1 - tau)), g(x) = exp(-1/x).
+
+    In the spirit of the exponential profile of the seed's reference [11] (section 2.3), not
+    that paper's formula: every derivative (velocity, acceleration, jerk ...) is zero at both
+    ends, at the price of a higher peak velocity (about 2.0 (qf-q0)/T, like the cycloid).
+
+    >>> exponential(0.0, 1.0, 1.0, [0.0, 0.5, 1.0]).q
+    array([0. , 0.5, 1. ])
+    """
+    return _scale(*_broadcast_move(q0, qf, duration, t), _exponential_shape)
+
+
+def _ramp_shape(tau, r, b):
+    """Symmetric velocity trapezoid with ramps r (fraction of T) whose corners are blended over b.
+
+    b = 0: the plain trapezoid (piecewise constant acceleration).  0 < b <= r/2: the
+    acceleration itself is a trapezoid (jerk +-J over b), i.e. the velocity ramps have
+    parabolic blends.  Peak velocity V = 1/(1-r), peak acceleration A = V/(r-b).
+    """
+    first = tau <= 0.5
+    x = np.where(first, tau, 1.0 - tau)               # mirror the second half onto the first
+    V = 1.0 / (1.0 - r)
+    A = V / (r - b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        J = np.where(b > 0, A / np.where(b > 0, b, 1.0), 0.0)
+
+    def accel(y):                                     # 0 <= y <= r - b: jerk phase then constant
+        in1 = y < b
+        yb = y - b
+        s = np.where(in1, J * y ** 3 / 6, A * b * b / 6 + A * b / 2 * yb + A * yb ** 2 / 2)
+        s1 = np.where(in1, J * y ** 2 / 2, A * b / 2 + A * yb)
+        s2 = np.where(in1, J * y, A)
+        s3 = np.where(in1, J, 0.0)
+        return s, s1, s2, s3
+
+    ya = np.minimum(x, r - b)
+    a0, a1, a2, a3 = accel(ya)
+    # the last blend (r-b .. r) mirrors the first one within the ramp: v(y) = V - v(r - y)
+    yc = np.clip(r - x, 0.0, b)
+    c0, c1, c2, c3 = accel(yc)
+    s_r = V * r / 2
+    in_blend = (x > r - b) & (x <= r)
+    in_cruise = x > r
+    s = np.where(in_cruise, s_r + V * (x - r), np.where(in_blend, s_r - V * yc + c0, a0))
+    s1 = np.where(in_cruise, V, np.where(in_blend, V - c1, a1))
+    s2 = np.where(in_cruise, 0.0, np.where(in_blend, c2, a2))
+    s3 = np.where(in_cruise, 0.0, np.where(in_blend, -c3, a3))
+    # second half: s(tau) = 1 - s(1 - tau), so s' and s''' are mirrored, s'' changes sign
+    return np.where(first, s, 1.0 - s), s1, np.where(first, s2, -s2), s3
+
+
+def _ramp_fractions(duration, ramp_time, blend_time):
+    duration = np.asarray(duration, float)
+    r = np.asarray(ramp_time, float) / duration
+    b = np.asarray(blend_time, float) / duration
+    if np.any(r <= 0) or np.any(r > 0.5 + 1e-12):
+        raise ValueError(f"ramp_time must be in (0, duration/2]: got ramp_time={ramp_time}, "
+                         f"duration={duration} (ramp_time = duration/2 is the triangular profile)")
+    if np.any(b < 0) or np.any(b > r / 2 + 1e-12):
+        raise ValueError(f"blend_time must be in [0, ramp_time/2]: got blend_time={blend_time}, "
+                         f"ramp_time={ramp_time}")
+    return np.minimum(r, 0.5), np.minimum(b, r / 2)
+
+
+def trapezoid(q0, qf, duration, t, ramp_time=None):
+    """Trapezoidal velocity ("bang-bang", the KUKA PTP profile of seed section 2.3).
+
+    The velocity rises linearly for ``ramp_time`` seconds at constant acceleration, cruises at
+    V = (qf - q0) / (duration - ramp_time), and falls linearly in the last ``ramp_time``
+    seconds; the acceleration is A = V / ramp_time.  ``ramp_time = duration / 2`` is the
+    triangular case (no cruise phase); the default is duration / 3.  The jerk is an impulse at
+    the four corners and is returned as 0 between them.  Use ``trapezoid_timing`` or
+    ``ptp_timing`` to get the duration and ramp from speed and acceleration limits.
+
+    >>> p = trapezoid(0.0, 30.0, 1.0, [0.0, 0.25, 0.5, 1.0], ramp_time=0.25)
+    >>> p.q, p.qd                        # V = 30 / 0.75 = 40 deg/s, A = 160 deg/s^2
+    (array([ 0.,  5., 15., 30.]), array([ 0., 40., 40.,  0.]))
+    """
+    if ramp_time is None:
+        ramp_time = np.asarray(duration, float) / 3.0
+    r, b = _ramp_fractions(duration, ramp_time, 0.0)
+    q0, qf, duration, tt = _broadcast_move(q0, qf, duration, t)
+    return _scale(q0, qf, duration, tt, _ramp_shape, r, b)
+
+
+def blended_trapezoid(q0, qf, duration, t, ramp_time=None, blend_time=None):
+    """Trapezoid with parabolic blends: the velocity ramps of ``trapezoid`` with rounded corners.
+
+    Each ramp of ``ramp_time`` seconds starts and ends with a parabolic velocity blend of
+    ``blend_time`` seconds (constant jerk), so the acceleration is itself a trapezoid and the
+    jerk stays finite: the remedy for the trapezoid's jerks that seed section 2.3 mentions.
+    Cruise speed V = (qf - q0) / (duration - ramp_time) as for the trapezoid, acceleration
+    A = V / (ramp_time - blend_time).  Defaults: ramp_time = duration/3, blend_time =
+    ramp_time/3; blend_time = 0 is ``trapezoid``.
+
+    >>> blended_trapezoid(0.0, 30.0, 1.0, [0.0, 0.5, 1.0], ramp_time=0.25).qd
+    array([ 0., 40.,  0.])
+    """
+    if ramp_time is None:
+        ramp_time = np.asarray(duration, float) / 3.0
+    if blend_time is None:
+        blend_time = np.asarray(ramp_time, float) / 3.0
+    r, b = _ramp_fractions(duration, ramp_time, blend_time)
+    q0, qf, duration, tt = _broadcast_move(q0, qf, duration, t)
+    return _scale(q0, qf, duration, tt, _ramp_shape, r, b)
+
+
+PROFILES = {
+    "trapezoid": trapezoid,
+    "blended_trapezoid": blended_trapezoid,
+    "cubic": cubic,
+    "quintic": quintic,
+    "cosine": cosine,
+    "cycloid": cycloid,
+    "exponential": exponential,
+}
+"""Every joint profile by name, all with the signature (q0, qf, duration, t)."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Time scaling from limits
+
+def _shape_peaks(shape_fn, *args, n=20001):
+    tau = np.linspace(0.0, 1.0, n)
+    _, s1, s2, _ = shape_fn(tau, *args)
+    return float(np.max(np.abs(s1))), float(np.max(np.abs(s2)))
+
+
+_PEAKS = {
+    "cycloid": (2.0, 2.0 * np.pi),
+    "cubic": (1.5, 6.0),
+    "quintic": (15.0 / 8.0, 10.0 / np.sqrt(3.0)),
+    "cosine": (np.pi / 2.0, np.pi ** 2 / 2.0),
+}
+
+
+def peak_factors(profile):
+    """Peak |velocity| and |acceleration| of a profile for a unit move in unit time.
+
+    A move of d in T seconds peaks at c_v d / T and c_a d / T^2.  The ramp profiles have no
+    fixed factors (they depend on the ramp) and are timed by ``trapezoid_timing``.
+
+    >>> peak_factors("cycloid")          # 2 d/T (eq. 4.6 at T/2) and 2 pi d/T^2
+    (2.0, 6.283185307179586)
+    """
+    if profile == "exponential" and profile not in _PEAKS:
+        _PEAKS["exponential"] = _shape_peaks(_exponential_shape)
+    if profile not in _PEAKS:
+        raise ValueError(f"no fixed peak factors for profile {profile!r}; known: {sorted(_PEAKS)}"
+                         " (time the ramp profiles with trapezoid_timing)")
+    return _PEAKS[profile]
+
+
+def _limits(vel_percent, acc_percent, vmax, amax):
+    vmax = axis_vmax() if vmax is None else np.asarray(vmax, float)
+    amax = axis_amax() if amax is None else np.asarray(amax, float)
+    for name, pct in (("vel_percent", vel_percent), ("acc_percent", acc_percent)):
+        pct = np.asarray(pct, float)
+        if np.any(~(pct > 0)) or np.any(pct > 100):
+            bad = np.ravel(pct)[np.argmax(np.ravel(~((pct > 0) & (pct <= 100))))]
+            raise ValueError(f"{name} must be in (0, 100] like $VEL_AXIS/$ACC_AXIS, got {bad:g}"
+                             + (f" at axis A{int(np.argmax(~((pct > 0) & (pct <= 100)))) + 1}"
+                                if pct.ndim == 1 else ""))
+    return (vmax * np.asarray(vel_percent, float) / 100.0,
+            amax * np.asarray(acc_percent, float) / 100.0)
+
+
+def trapezoid_timing(distance, vmax, amax, blend=0.0):
+    """Shortest duration and ramp time of a (blended) trapezoid for a move of ``distance``.
+
+    Velocity limit ``vmax`` and acceleration limit ``amax`` (same units per s and per s^2);
+    ``blend`` is blend_time / ramp_time (0 for the plain trapezoid, 1/3 for the default
+    blended_trapezoid), which lowers the usable acceleration to amax (1 - blend).
+    When the distance is too short to reach vmax the profile is triangular.
+    Returns (duration, ramp_time), broadcast over the inputs; a zero move takes 0 s.
+
+    >>> trapezoid_timing(30.0, 38.4, 768.0)        # Fig. 4.5: 30 deg at 20 % of 192 deg/s
+    (0.83125, 0.05)
+    >>> [round(x, 9) for x in trapezoid_timing(1.0, 100.0, 100.0)]   # triangular: 2 sqrt(d/a)
+    [0.2, 0.1]
+    """
+    d = np.abs(np.asarray(distance, float))
+    v = np.asarray(vmax, float)
+    a = np.asarray(amax, float) * (1.0 - blend)
+    cruise = np.maximum(d / v, np.sqrt(d / a))        # duration - ramp_time
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ramp = np.where(cruise > 0, (d / a) / np.where(cruise > 0, cruise, 1.0), 0.0)
+    duration = cruise + ramp
+    if duration.ndim == 0:
+        return float(duration), float(ramp)
+    return duration, ramp
+
+
+def min_duration(profile, q0, qf, vel_percent=100.0, acc_percent=100.0, vmax=None, amax=None):
+    """Shortest duration (s) of each axis's move with ``profile`` within speed and acceleration.
+
+    The limits are percents of the axis maxima, as $VEL_AXIS[i] and $ACC_AXIS[i] are:
+    ``vel_percent`` of ``vmax`` (default Table 4.1, lab column) and ``acc_percent`` of
+    ``amax`` (default the ASSUMED ``axis_amax()``).  For a profile with peak factors
+    (c_v, c_a): T = max(c_v d / v, sqrt(c_a d / a)).  For the trapezoids it is the duration of
+    ``trapezoid_timing`` (use that function for the ramp time as well).
+
+    >>> min_duration("cycloid", 60.0, 120.0, 50, 100, vmax=310.0, amax=1240.0)
+    0.7741935483870968
+    """
+    v, a = _limits(vel_percent, acc_percent, vmax, amax)
+    d = np.abs(np.asarray(qf, float) - np.asarray(q0, float))
+    if profile == "trapezoid":
+        T = trapezoid_timing(d, v, a)[0]
+    elif profile == "blended_trapezoid":
+        T = trapezoid_timing(d, v, a, blend=1.0 / 3.0)[0]
+    else:
+        cv, ca = peak_factors(profile)
+        T = np.maximum(cv * d / v, np.sqrt(ca * d / a))
+    T = np.asarray(T, float)
+    return float(T) if T.ndim == 0 else T
+
+
+# ---------------------------------------------------------------------------------------------
+# Multi-axis PTP
+
+PTPTiming = namedtuple("PTPTiming", "duration ramp_time velocity acceleration leading_axis")
+PTPTiming.__doc__ = """Timing of a synchronised PTP motion.
+
+duration (s) and ramp_time (s) common to all axes; velocity (6,) cruise speed of each axis and
+acceleration (6,) its ramp acceleration, signed (deg/s, deg/s^2); leading_axis the index 0..5 of
+the axis that sets the time (the one at its speed or acceleration limit)."""
+
+
+def ptp_timing(axes0_deg, axes1_deg, vel_percent=100.0, acc_percent=100.0, vmax=None, amax=None):
+    """Timing of a synchronised PTP (common joint velocity, seed section 4.1.3 and Fig. 4.4).
+
+    Every axis follows a trapezoid with the SAME duration T and the SAME ramp time t_a, so all
+    axes start, finish accelerating, start braking and stop together.  Axis i moves d_i and
+    cruises at v_i = d_i / (T - t_a) with acceleration v_i / t_a.  The shortest such motion
+    within v_i <= V_i = vel% vmax_i and |a_i| <= A_i = acc% amax_i is
+
+        c = T - t_a = max( max_i d_i/V_i, sqrt(max_i d_i/A_i) ),   t_a = max_i(d_i/A_i) / c
+
+    (triangular when the square root wins).  The slowest (leading) axis is at its limit; every
+    other axis moves slower than it could.  Defaults: Table 4.1 lab speeds and the ASSUMED
+    accelerations ``axis_amax()`` (VMAX / RAISE_TIME_S); ``vel_percent``/``acc_percent`` are
+    one number (BAS(#VEL_PTP, v)) or six ($VEL_AXIS[1..6]).
+
+    >>> tm = ptp_timing([-90, -90, 90, 0, 90, 0], [-60, -120, 120, 45, 60, 45], 20,
+    ...                 vmax=[192, 192, 310, 365, 644, 1128], amax=[768, 768, 1240, 1460, 2576, 4512])
+    >>> round(tm.duration, 4), tm.leading_axis   # A1 and A2: 30 deg at 38.4 deg/s; first one wins
+    (0.8313, 0)
+    >>> tm.velocity.round(2)                     # everyone else slows down to finish together
+    array([ 38.4, -38.4,  38.4,  57.6, -38.4,  57.6])
+    """
+    q0 = np.asarray(axes0_deg, float)
+    q1 = np.asarray(axes1_deg, float)
+    V, A = _limits(vel_percent, acc_percent, vmax, amax)
+    V = np.broadcast_to(V, q0.shape)
+    A = np.broadcast_to(A, q0.shape)
+    delta = q1 - q0
+    d = np.abs(delta)
+    tv = d / V
+    pa = d / A
+    c = max(float(np.max(tv)), float(np.sqrt(np.max(pa))))
+    if c == 0.0:
+        zero = np.zeros_like(q0)
+        return PTPTiming(0.0, 0.0, zero, zero, 0)
+    ramp = float(np.max(pa)) / c
+    leading = int(np.argmax(tv)) if np.max(tv) >= np.sqrt(np.max(pa)) else int(np.argmax(pa))
+    velocity = delta / c
+    return PTPTiming(c + ramp, ramp, velocity, velocity / ramp, leading)
+
+
+def _hold(q0, t):
+    t = np.asarray(t, float)
+    q = np.broadcast_to(np.asarray(q0, float), t.shape + np.shape(q0)).copy()
+    z = np.zeros_like(q)
+    return Profile(q, z, z.copy(), z.copy())
+
+
+def ptp_sync(axes0_deg, axes1_deg, t, vel_percent=100.0, acc_percent=100.0, vmax=None, amax=None):
+    """Synchronised PTP motion sampled at times t (s): the trapezoids of ``ptp_timing``.
+
+    Returns a Profile of (len(t), 6) arrays in deg, deg/s, deg/s^2 (seed Fig. 4.4).
+
+    >>> t = np.linspace(0, 1, 5)
+    >>> p = ptp_sync([0, 0, 90, 0, 0, 0], [10, 20, 90, 0, 0, 0], t, 50,
+    ...              vmax=[100.0] * 6, amax=[400.0] * 6)
+    >>> p.q[-1]
+    array([10., 20., 90.,  0.,  0.,  0.])
+    """
+    tm = ptp_timing(axes0_deg, axes1_deg, vel_percent, acc_percent, vmax, amax)
+    if tm.duration == 0.0:
+        return _hold(axes0_deg, t)
+    return trapezoid(axes0_deg, axes1_deg, tm.duration, t, ramp_time=tm.ramp_time)
+
+
+def ptp_independent(axes0_deg, axes1_deg, t, vel_percent=100.0, acc_percent=100.0, vmax=None,
+                    amax=None):
+    """Each axis on its own shortest trapezoid (seed Fig. 4.5): axes finish at different times.
+
+    Returns (Profile of (len(t), 6) arrays, durations (6,) in s).  An axis that does not move
+    has duration 0.
+
+    >>> p, T = ptp_independent([0.0] * 6, [30.0] * 6, [0.0, 10.0], 20,
+    ...                        vmax=[192, 192, 310, 365, 644, 1128], amax=[768, 768, 1240, 1460, 2576, 4512])
+    >>> T.round(3)
+    array([0.831, 0.831, 0.534, 0.461, 0.283, 0.183])
+    """
+    q0 = np.asarray(axes0_deg, float)
+    q1 = np.asarray(axes1_deg, float)
+    V, A = _limits(vel_percent, acc_percent, vmax, amax)
+    T, ramp = trapezoid_timing(np.broadcast_to(q1 - q0, np.broadcast_shapes(q0.shape, np.shape(V))),
+                               V, A)
+    T = np.atleast_1d(T)
+    ramp = np.atleast_1d(ramp)
+    still = T == 0
+    Ts = np.where(still, 1.0, T)
+    rs = np.where(still, 0.5, ramp)
+    return trapezoid(q0, q1, Ts, t, ramp_time=rs), T

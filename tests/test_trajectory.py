@@ -1,0 +1,215 @@
+"""kr5lib.trajectory: analytic properties of the profiles, PTP synchronisation, paths, limits."""
+import numpy as np
+import pytest
+
+from kr5lib import trajectory as tr
+
+ALL = sorted(tr.PROFILES)
+SMOOTH = ["cubic", "quintic", "cosine", "cycloid", "exponential", "blended_trapezoid"]
+VMAX = np.array([192, 192, 310, 365, 644, 1128.0])     # Table 4.1, lab column
+AMAX = VMAX / 0.25
+
+
+def fd(y, dt):
+    """Central finite difference along the first axis (interior samples)."""
+    return (y[2:] - y[:-2]) / (2 * dt)
+
+
+# ------------------------------------------------------------------ joint profiles
+
+@pytest.mark.parametrize("name", ALL)
+def test_profile_boundary_values_are_exact(name):
+    q0 = np.array([-90.0, -90, 90, 0, 90, 0])
+    qf = np.array([-60.0, -120, 120, 45, 60, 45])
+    p = tr.PROFILES[name](q0, qf, 2.0, np.array([0.0, 2.0]))
+    assert p.q.shape == (2, 6)
+    assert np.array_equal(p.q[0], q0)
+    assert np.allclose(p.q[1], qf, rtol=0, atol=1e-12)
+    assert np.allclose(p.qd[[0, 1]], 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_profile_rests_outside_its_duration(name):
+    p = tr.PROFILES[name](10.0, 40.0, 1.5, np.array([-1.0, -1e-9, 1.5 + 1e-9, 7.0]))
+    assert np.array_equal(p.q, [10.0, 10.0, 40.0, 40.0])
+    for deriv in p[1:]:
+        assert np.array_equal(deriv, np.zeros(4))
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_velocity_integrates_to_the_displacement(name):
+    t = np.linspace(0.0, 3.0, 30001)
+    p = tr.PROFILES[name](5.0, -25.0, 3.0, t)
+    dt = t[1] - t[0]
+    integral = np.sum((p.qd[1:] + p.qd[:-1]) / 2) * dt
+    assert integral == pytest.approx(-30.0, abs=1e-5)
+    assert np.sum((p.qdd[1:] + p.qdd[:-1]) / 2) * dt == pytest.approx(0.0, abs=1e-2)
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_derivatives_match_finite_differences(name):
+    T = 2.0
+    t = np.linspace(0.0, T, 4001)
+    dt = t[1] - t[0]
+    p = tr.PROFILES[name](0.0, 50.0, T, t)
+    # compare away from the corners where a derivative jumps (ramps of T/3, blends of T/9)
+    ta, tj = T / 3, T / 9
+    corners = np.array([0.0, tj, ta - tj, ta, T - ta, T - ta + tj, T - tj, T])
+    far = np.min(np.abs(t[1:-1, None] - corners[None, :]), axis=1) > 3 * dt
+    assert np.allclose(fd(p.q, dt)[far], p.qd[1:-1][far], atol=1e-4)
+    assert np.allclose(fd(p.qd, dt)[far], p.qdd[1:-1][far], atol=1e-2)
+    if name != "trapezoid":
+        assert np.allclose(fd(p.qdd, dt)[far], p.qddd[1:-1][far], rtol=1e-3, atol=0.5)
+
+
+def test_cycloid_is_eq_2_3_and_eq_4_6():
+    q0, qf, T = 60.0, 120.0, 3.0
+    t = np.linspace(0, T, 101)
+    p = tr.cycloid(q0, qf, T, t)
+    eq_2_3 = q0 + (t / T - np.sin(2 * np.pi * t / T) / (2 * np.pi)) * (qf - q0)
+    eq_4_6 = (1 - np.cos(2 * np.pi * t / T)) * (qf - q0) / T
+    assert np.allclose(p.q, eq_2_3, atol=1e-12)
+    assert np.allclose(p.qd, eq_4_6, atol=1e-12)
+
+
+def test_cycloid_peak_velocity_is_2_d_over_T_at_half_time():
+    t = np.linspace(0, 3.0, 3001)
+    p = tr.cycloid(60.0, 120.0, 3.0, t)
+    k = np.argmax(p.qd)
+    assert t[k] == pytest.approx(1.5)
+    assert p.qd[k] == pytest.approx(2 * 60.0 / 3.0)
+    assert p.qdd[0] == pytest.approx(0.0, abs=1e-12) and p.qdd[-1] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_quintic_has_zero_boundary_accelerations_and_cubic_does_not():
+    ends = np.array([0.0, 1.0])
+    assert np.allclose(tr.quintic(0, 1, 1.0, ends).qdd, 0.0)
+    assert np.allclose(tr.cubic(0, 1, 1.0, ends).qdd, [6.0, -6.0])
+    assert np.allclose(tr.exponential(0, 1, 1.0, ends).qdd, 0.0)
+    assert np.allclose(tr.exponential(0, 1, 1.0, ends).qddd, 0.0)
+
+
+def test_trapezoid_phases():
+    T, ta = 2.0, 0.5
+    t = np.linspace(0, T, 2001)
+    p = tr.trapezoid(0.0, 30.0, T, t, ramp_time=ta)
+    V, A = 30.0 / (T - ta), 30.0 / (T - ta) / ta
+    assert np.allclose(p.qdd[(t > 0) & (t < ta)], A)
+    assert np.allclose(p.qd[(t >= ta) & (t <= T - ta)], V)
+    assert np.allclose(p.qdd[(t > ta) & (t < T - ta)], 0.0)
+    assert np.allclose(p.qdd[(t > T - ta) & (t < T)], -A)
+    assert np.interp(ta, t, p.q) == pytest.approx(A * ta ** 2 / 2)
+
+
+def test_trapezoid_triangular_case_has_no_cruise():
+    t = np.linspace(0, 1.0, 1001)
+    p = tr.trapezoid(0.0, 10.0, 1.0, t, ramp_time=0.5)
+    assert np.max(p.qd) == pytest.approx(20.0)       # 2 d / T, reached only at T/2
+    assert np.sum(np.isclose(p.qd, 20.0)) == 1
+    dur, ramp = tr.trapezoid_timing(1.0, 100.0, 100.0)   # vmax not reachable within 1 deg
+    assert ramp == pytest.approx(dur / 2) and dur == pytest.approx(2 * np.sqrt(1.0 / 100.0))
+
+
+def test_trapezoid_rejects_a_ramp_longer_than_half():
+    with pytest.raises(ValueError, match="ramp_time"):
+        tr.trapezoid(0.0, 1.0, 1.0, [0.5], ramp_time=0.6)
+    with pytest.raises(ValueError, match="duration"):
+        tr.cycloid(0.0, 1.0, [1.0, 0.0], [0.5])
+
+
+def test_blended_trapezoid_has_finite_jerk_and_the_trapezoid_cruise():
+    t = np.linspace(0, 1.0, 2001)
+    p = tr.blended_trapezoid(0.0, 30.0, 1.0, t, ramp_time=0.25, blend_time=0.05)
+    assert np.allclose(p.qd[(t > 0.25) & (t < 0.75)], 40.0)
+    assert np.max(np.abs(np.diff(p.qdd))) < 5.0             # continuous acceleration
+    A = 40.0 / (0.25 - 0.05)
+    assert np.max(p.qdd) == pytest.approx(A) and np.max(p.qddd) == pytest.approx(A / 0.05)
+    plain = tr.blended_trapezoid(0.0, 30.0, 1.0, t, ramp_time=0.25, blend_time=0.0)
+    assert np.allclose(plain.q, tr.trapezoid(0.0, 30.0, 1.0, t, ramp_time=0.25).q)
+
+
+def test_profiles_broadcast_over_axes_and_durations():
+    t = np.linspace(0, 2, 7)
+    p = tr.quintic([0.0, 0.0], [10.0, 20.0], [1.0, 2.0], t)
+    assert p.q.shape == (7, 2)
+    assert np.allclose(p.q[:, 1], tr.quintic(0.0, 20.0, 2.0, t).q)
+    assert np.allclose(p.q[t >= 1.0, 0], 10.0)
+
+
+# ------------------------------------------------------------------ time scaling
+
+@pytest.mark.parametrize("name", ALL)
+def test_min_duration_puts_the_profile_exactly_at_one_limit(name):
+    q0, qf = np.zeros(6), np.array([30.0, -60, 5, 120, 1, 300])
+    T = tr.min_duration(name, q0, qf, 40, 60, vmax=VMAX, amax=AMAX)
+    V, A = 0.4 * VMAX, 0.6 * AMAX
+    for i in range(6):
+        t = np.linspace(0, T[i], 20001)
+        if name in ("trapezoid", "blended_trapezoid"):
+            blend = 0.0 if name == "trapezoid" else 1 / 3
+            dur, ramp = tr.trapezoid_timing(qf[i], V[i], A[i], blend=blend)
+            assert dur == pytest.approx(T[i])
+            p = tr.PROFILES[name](q0[i], qf[i], dur, t, ramp_time=ramp)
+        else:
+            p = tr.PROFILES[name](q0[i], qf[i], T[i], t)
+        use_v = np.max(np.abs(p.qd)) / V[i]
+        use_a = np.max(np.abs(p.qdd)) / A[i]
+        assert max(use_v, use_a) == pytest.approx(1.0, rel=2e-3), (name, i, use_v, use_a)
+
+
+def test_min_duration_rejects_bad_percent():
+    with pytest.raises(ValueError, match="vel_percent.*A3"):
+        tr.min_duration("cycloid", np.zeros(6), np.ones(6), [10, 10, 0, 10, 10, 10], 100,
+                        vmax=VMAX, amax=AMAX)
+    with pytest.raises(ValueError, match="acc_percent"):
+        tr.min_duration("cycloid", 0.0, 1.0, 10, 120, vmax=192.0, amax=768.0)
+
+
+# ------------------------------------------------------------------ multi-axis PTP
+
+FIG44 = (np.array([-90.0, -90, 90, 0, 90, 0]), np.array([-60.0, -120, 120, 45, 60, 45]))
+
+
+@pytest.mark.parametrize("vel, acc", [(100, 100), (20, 100), (100, 10), (5, 5)])
+def test_ptp_sync_all_axes_finish_together(vel, acc):
+    q0, q1 = FIG44
+    tm = tr.ptp_timing(q0, q1, vel, acc, vmax=VMAX, amax=AMAX)
+    t = np.linspace(0, tm.duration, 5001)
+    p = tr.ptp_sync(q0, q1, t, vel, acc, vmax=VMAX, amax=AMAX)
+    assert np.allclose(p.q[-1], q1) and np.allclose(p.qd[-1], 0.0)
+    moving = np.abs(p.qd) > 1e-9
+    assert np.all(moving[1:-1])                       # every axis moves during the whole motion
+    peak_v = np.max(np.abs(p.qd), axis=0)
+    peak_a = np.max(np.abs(p.qdd), axis=0)
+    assert np.all(peak_v <= vel / 100 * VMAX * (1 + 1e-9))
+    assert np.all(peak_a <= acc / 100 * AMAX * (1 + 1e-9))
+    use = np.maximum(peak_v / (vel / 100 * VMAX), peak_a / (acc / 100 * AMAX))
+    assert use[tm.leading_axis] == pytest.approx(1.0, rel=1e-3)   # the slowest axis is at its limit
+    assert np.max(use) == pytest.approx(use[tm.leading_axis])
+
+
+def test_ptp_sync_leading_axis_is_the_slowest_one():
+    q0 = np.zeros(6)
+    q1 = np.array([10.0, 10, 10, 10, 10, 200])       # A6 moves far but is fast; A1 is slow
+    tm = tr.ptp_timing(q0, q1, 100, 100, vmax=VMAX, amax=AMAX)
+    alone = [tr.trapezoid_timing(q1[i], VMAX[i], AMAX[i])[0] for i in range(6)]
+    assert tm.leading_axis == int(np.argmax(alone))
+    assert tm.duration == pytest.approx(max(alone))
+
+
+def test_ptp_independent_axes_finish_at_their_own_times():
+    q0 = np.zeros(6)
+    q1 = np.full(6, 30.0)                            # seed Fig. 4.5: 30 deg at 20 %
+    t = np.linspace(0, 1.0, 10001)
+    p, T = tr.ptp_independent(q0, q1, t, 20, 100, vmax=VMAX, amax=AMAX)
+    assert np.allclose(np.max(p.qd, axis=0), 0.2 * VMAX)     # each reaches 20 % of its speed
+    assert np.all(np.diff(T[1:]) < 0)                       # faster axes finish earlier
+    for i in range(6):
+        after = t > T[i]
+        assert np.allclose(p.q[after, i], 30.0) and np.allclose(p.qd[after, i], 0.0)
+
+
+def test_ptp_zero_move_holds_still():
+    q = np.array([0.0, -90, 90, 0, 0, 0])
+    p = tr.ptp_sync(q, q, np.linspace(0, 1, 5), vmax=VMAX, amax=AMAX)
+    assert np.array_equal(p.q, np.tile(q, (5, 1))) and not np.any(p.qd)
