@@ -1,0 +1,143 @@
+"""Exercise notebooks generated from their solutions: ``python -m kr5lib.exercises SOLUTIONS EXERCISES``.
+
+A solution notebook (``solutions/NN_name.ipynb``) is the single source of an exercise. Every
+answer sits between two marker lines inside the function the student writes::
+
+    def wrist_centre(pose_mm):
+        ### BEGIN SOLUTION
+        ...
+        ### END SOLUTION
+
+The generator replaces the markers and everything between them with
+``raise NotImplementedError("write your answer here")`` at the indentation of the BEGIN line,
+drops every output, and writes ``EXERCISES/NN_name.ipynb``. In a markdown cell the block
+becomes ``*Your answer here.*``. ``--check`` writes nothing and fails when a file would change
+(the committed exercises must be exactly what the solutions generate).
+
+>>> print(strip_solution('''def f(x):
+...     ### BEGIN SOLUTION
+...     return 2 * x
+...     ### END SOLUTION'''))
+def f(x):
+    raise NotImplementedError("write your answer here")
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import sys
+from pathlib import Path
+
+import nbformat
+
+__all__ = ["ExerciseError", "strip_solution", "make_exercise", "generate", "BEGIN", "END", "STUB"]
+
+BEGIN = "### BEGIN SOLUTION"
+END = "### END SOLUTION"
+STUB = 'raise NotImplementedError("write your answer here")'
+MARKDOWN_STUB = "*Your answer here.*"
+
+
+class ExerciseError(ValueError):
+    """A solution notebook whose markers do not pair up; the message names file, cell and line."""
+
+
+def strip_solution(source: str, where: str = "<cell>", stub: str = STUB) -> str:
+    """The source with every BEGIN/END SOLUTION block replaced by ``stub`` (same indentation).
+
+    ``where`` names the cell in error messages (``solutions/01_dh.ipynb, cell 4``).
+
+    >>> strip_solution("x = 1")
+    'x = 1'
+    """
+    out, indent, begin_line = [], None, None
+    for n, line in enumerate(source.split("\n"), start=1):
+        marker = line.strip()
+        if marker == BEGIN:
+            if indent is not None:
+                raise ExerciseError(f"{where}, line {n}: {BEGIN} inside the block opened on line {begin_line}")
+            indent, begin_line = line[: len(line) - len(line.lstrip())], n
+        elif marker == END:
+            if indent is None:
+                raise ExerciseError(f"{where}, line {n}: {END} without a {BEGIN} before it")
+            out.append(indent + stub)
+            indent = None
+        elif indent is None:
+            out.append(line)
+    if indent is not None:
+        raise ExerciseError(f"{where}, line {begin_line}: {BEGIN} is never closed by {END}")
+    return "\n".join(out)
+
+
+def make_exercise(nb, where: str = "<notebook>"):
+    """A copy of the notebook ``nb`` with the answers stubbed out and no outputs."""
+    ex = copy.deepcopy(nb)
+    for i, cell in enumerate(ex.cells, start=1):
+        if cell.cell_type == "code":
+            cell.source = strip_solution(cell.source, f"{where}, cell {i}")
+            cell.outputs = []
+            cell.execution_count = None
+        elif cell.cell_type == "markdown":
+            cell.source = strip_solution(cell.source, f"{where}, cell {i}", stub=MARKDOWN_STUB)
+    return ex
+
+
+def _text(nb) -> str:
+    s = nbformat.writes(nb)
+    return s if s.endswith("\n") else s + "\n"
+
+
+def generate(solutions_dir, exercises_dir, check: bool = False) -> list[str]:
+    """Write an exercise for every ``*.ipynb`` of ``solutions_dir`` into ``exercises_dir``.
+
+    Notebooks in ``exercises_dir`` without a solution are removed. Returns the paths that
+    changed (with ``check=True``: that would change; nothing is written).
+    """
+    src, dst = Path(solutions_dir), Path(exercises_dir)
+    if not src.is_dir():
+        raise ExerciseError(f"{src}: no such folder of solution notebooks")
+    changed = []
+    wanted = set()
+    for path in sorted(src.glob("*.ipynb")):
+        try:
+            nb = nbformat.read(path, as_version=4)
+        except Exception as e:
+            raise ExerciseError(f"{path}: not a readable notebook ({type(e).__name__}: {e})") from None
+        text = _text(make_exercise(nb, str(path)))
+        target = dst / path.name
+        wanted.add(target.name)
+        if not target.exists() or target.read_text(encoding="utf-8") != text:
+            changed.append(str(target))
+            if not check:
+                dst.mkdir(parents=True, exist_ok=True)
+                target.write_text(text, encoding="utf-8")
+    if dst.is_dir():
+        for stale in sorted(dst.glob("*.ipynb")):
+            if stale.name not in wanted:
+                changed.append(str(stale))
+                if not check:
+                    stale.unlink()
+    return changed
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m kr5lib.exercises", description=__doc__.split("\n")[0])
+    p.add_argument("solutions", help="folder of solution notebooks (the source)")
+    p.add_argument("exercises", help="folder to write the exercise notebooks into")
+    p.add_argument("--check", action="store_true", help="write nothing; exit 1 if any exercise is out of date")
+    args = p.parse_args(argv)
+    try:
+        changed = generate(args.solutions, args.exercises, check=args.check)
+    except ExerciseError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    verb = "out of date" if args.check else "written"
+    for c in changed:
+        print(f"{verb}: {c}")
+    if not changed:
+        print(f"{args.exercises}: up to date")
+    return 1 if (args.check and changed) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

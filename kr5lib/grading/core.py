@@ -1,0 +1,387 @@
+"""The exercise checks: a registry of graded tasks, ``check()`` and ``summary()``.
+
+An exercise notebook asks the student for functions. A chapter module ``kr5lib.grading.chNN``
+registers one checker per task with :func:`task`; the checker calls the student's function on
+hidden cases, compares with kr5lib's own answer and raises :class:`Mismatch` with a message
+that says which input, what was expected and what came back.
+
+In the notebook, the cell after each answer is one line, and the last cell sums up::
+
+    from kr5lib import grading
+    grading.check("01.dh_transform", dh_transform)    # prints passed / not yet, never raises
+    grading.summary()                                 # the table of this chapter's tasks
+
+``check`` imports ``kr5lib.grading.chNN`` from the id's prefix when it first needs it. It keeps
+every result in this process and, when the environment variable ``KR5_GRADE_RESULTS`` names a
+file, also appends it there as one JSON line: that is how ``python -m kr5lib.grade`` reads
+the results of a notebook it executes.
+
+>>> @task("99.double", points=1, title="twice x")
+... def _check_double(answer):
+...     for x in (1, 2.5):
+...         if answer(x) != 2 * x:
+...             raise Mismatch(f"double({x}) should be {2 * x}, got {answer(x)!r}")
+>>> check("99.double", lambda x: x + x)
+✔ 99.double passed (1/1): twice x
+>>> check("99.double", lambda x: x * x)
+✘ 99.double not yet (0/1): double(1) should be 2, got 1
+"""
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import re
+import signal
+import threading
+import traceback
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "Mismatch", "Task", "Result", "task", "check", "summary", "tasks_of", "lookup",
+    "results", "clear", "tally", "expect_close", "show", "RESULTS_ENV", "TIME_LIMIT_S",
+]
+
+#: The environment variable that names the file check() appends its results to (JSON lines).
+RESULTS_ENV = "KR5_GRADE_RESULTS"
+
+#: How long one check may run before the answer counts as hanging (seconds).
+TIME_LIMIT_S = 20.0
+
+_ID = re.compile(r"^(\d\d)\.[A-Za-z_][A-Za-z0-9_]*$")
+_PACKAGE_DIR = str(Path(__file__).resolve().parents[1])     # kr5lib/: frames here are not the student's
+
+# The states of a result, in the words the student reads.
+PASSED, NOT_YET, NOT_ATTEMPTED, NOT_CHECKED = "passed", "not yet", "not attempted", "not checked"
+
+
+class Mismatch(Exception):
+    """The answer came back different from the reference; the message names the input,
+    the expected value and what came back."""
+
+
+def show(value) -> str:
+    """A value as a message shows it: numbers to 6 digits, arrays rounded to 4 decimals.
+
+    >>> show(np.array([1.0, 2.0 / 3.0]))
+    '[1.     0.6667]'
+    """
+    if isinstance(value, (np.ndarray, list, tuple)):
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            return repr(value)
+        if arr.ndim == 0:
+            return f"{float(arr):.6g}"
+        return np.array2string(arr, precision=4, suppress_small=True, max_line_width=100)
+    if isinstance(value, (float, np.floating)):
+        return f"{float(value):.6g}"
+    return repr(value)
+
+
+def expect_close(call: str, got, expected, atol: float = 1e-6, period: float | None = None) -> None:
+    """Raise :class:`Mismatch` unless ``got`` has the shape of ``expected`` and is within ``atol``.
+
+    ``call`` is how the student's call reads (``"dh_transform(0.3, 0.1, 0.2, 1.0)"``);
+    ``period`` (e.g. 360 for degrees) compares angles modulo it. NaN matches NaN.
+
+    >>> expect_close("f(1)", [2.0, 3.0], [2.0, 3.0])
+    >>> expect_close("f(1)", 2.5, 2.0)
+    Traceback (most recent call last):
+    ...
+    kr5lib.grading.core.Mismatch: f(1) should be 2, got 2.5
+    """
+    exp = np.asarray(expected, dtype=float)
+    try:
+        g = np.asarray(got, dtype=float)
+    except (TypeError, ValueError):
+        raise Mismatch(f"{call} should be {show(exp)}, got {got!r}, which is not a number "
+                       "or an array of numbers") from None
+    if g.shape != exp.shape:
+        raise Mismatch(f"{call} should have the shape {exp.shape}, got the shape {g.shape}: {show(g)}")
+    diff = g - exp
+    if period is not None:
+        diff = (diff + period / 2) % period - period / 2
+    same_nan = np.array_equal(np.isnan(g), np.isnan(exp))
+    if not (same_nan and np.all(np.abs(diff[~np.isnan(exp)]) <= atol)):
+        if exp.ndim >= 2:
+            raise Mismatch(f"{call} should be\n{show(exp)}\ngot\n{show(g)}")
+        raise Mismatch(f"{call} should be {show(exp)}, got {show(g)}")
+
+
+class _TimeUp(BaseException):
+    # BaseException, so that a student's ``except Exception`` cannot swallow it.
+    pass
+
+
+@dataclass(frozen=True)
+class Task:
+    """One graded task: its id ``"NN.name"``, its points, a title and the checker."""
+
+    id: str
+    points: int
+    title: str
+    checker: object
+
+    @property
+    def chapter(self) -> str:
+        return self.id[:2]
+
+
+@dataclass
+class Result:
+    """The outcome of one check: ``status`` is passed, not yet, not attempted or not checked."""
+
+    task: str
+    title: str
+    points: float
+    max: int
+    status: str
+    message: str
+
+    @property
+    def passed(self) -> bool:
+        return self.status == PASSED
+
+    def line(self) -> str:
+        mark = "✔" if self.passed else "✘"
+        return f"{mark} {self.task} {self.status} ({self.points:g}/{self.max}): {self.message}"
+
+
+_TASKS: dict[str, Task] = {}
+_RESULTS: dict[str, Result] = {}
+
+
+def task(task_id: str, points: int = 1, title: str = ""):
+    """Register the decorated function as the checker of ``task_id`` (``"NN.name"``).
+
+    The checker takes the student's answer (a function) and returns nothing when it is right;
+    it raises :class:`Mismatch` when it is not. ``points`` is what the task is worth.
+
+    >>> @task("99.one", points=2, title="the number one")
+    ... def _check_one(answer):
+    ...     if answer() != 1:
+    ...         raise Mismatch(f"one() should be 1, got {answer()!r}")
+    >>> lookup("99.one").points
+    2
+    """
+    if not _ID.match(str(task_id)):
+        raise ValueError(f"task id {task_id!r} must look like '05.cycloid': two digits of the chapter, a dot, a name")
+    if not (isinstance(points, int) and points > 0):
+        raise ValueError(f"task {task_id}: points must be a positive integer, got {points!r}")
+
+    def register(checker):
+        old = _TASKS.get(task_id)
+        if old is not None and _origin(old.checker) != _origin(checker):
+            raise ValueError(f"task {task_id} is defined twice: in {_origin(old.checker)} and in {_origin(checker)}")
+        _TASKS[task_id] = Task(task_id, points, title or task_id, checker)
+        return checker
+
+    return register
+
+
+def _origin(func) -> str:
+    return f"{getattr(func, '__module__', '?')}.{getattr(func, '__qualname__', '?')}"
+
+
+def _load_chapter(chapter: str) -> None:
+    name = f"kr5lib.grading.ch{chapter}"
+    try:
+        importlib.import_module(name)
+    except ModuleNotFoundError as e:
+        if e.name != name:
+            raise
+        raise KeyError(f"there are no tasks of chapter {chapter}: no module {name}") from None
+
+
+def lookup(task_id: str) -> Task:
+    """The registered :class:`Task` of ``task_id``, importing its chapter module if needed."""
+    m = _ID.match(str(task_id))
+    if not m:
+        raise KeyError(f"{task_id!r} is not a task id (they look like '05.cycloid')")
+    if task_id not in _TASKS:
+        _load_chapter(m.group(1))
+    if task_id not in _TASKS:
+        known = ", ".join(t.id for t in tasks_of(m.group(1))) or "none"
+        raise KeyError(f"there is no task {task_id!r}; chapter {m.group(1)} has: {known}")
+    return _TASKS[task_id]
+
+
+def tasks_of(chapter: str) -> list[Task]:
+    """Every task of a chapter (``"05"``), in the order the module defines them.
+
+    An unknown chapter has no tasks (an empty list)."""
+    chapter = f"{int(chapter):02d}"
+    if not any(t.chapter == chapter for t in _TASKS.values()):
+        try:
+            _load_chapter(chapter)
+        except KeyError:
+            return []
+    return [t for t in _TASKS.values() if t.chapter == chapter]
+
+
+def _where_student_failed(exc: BaseException) -> str:
+    """The innermost frame of the student's own code in exc's traceback, as ' (line N of ...)'."""
+    frames = [f for f in traceback.extract_tb(exc.__traceback__)
+              if not os.path.abspath(f.filename).startswith(_PACKAGE_DIR)]
+    if not frames:
+        return ""
+    f = frames[-1]
+    place = "your cell" if f.filename.startswith("<") or "ipykernel" in f.filename else os.path.basename(f.filename)
+    return f" (line {f.lineno} of {place}: {(f.line or '').strip()})"
+
+
+def _student_code_involved(exc: BaseException) -> bool:
+    return any(not os.path.abspath(f.filename).startswith(_PACKAGE_DIR)
+               for f in traceback.extract_tb(exc.__traceback__))
+
+
+def _shorten(text: str, limit: int = 600) -> str:
+    text = " ".join(str(text).split()) if "\n" not in str(text) else str(text).strip()
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+class _time_limit:
+    """Raise _TimeUp in the main thread after ``seconds`` (no-op elsewhere: signals need it)."""
+
+    def __init__(self, seconds: float):
+        self.seconds = seconds
+        self.active = threading.current_thread() is threading.main_thread() and hasattr(signal, "setitimer")
+
+    def __enter__(self):
+        if self.active:
+            def on_alarm(signum, frame):
+                raise _TimeUp()
+            self.previous = signal.signal(signal.SIGALRM, on_alarm)
+            signal.setitimer(signal.ITIMER_REAL, self.seconds)
+        return self
+
+    def __exit__(self, *exc):
+        if self.active:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, self.previous)
+        return False
+
+
+def _run(t: Task, answer) -> Result:
+    def result(points, status, message):
+        return Result(t.id, t.title, points, t.points, status, _shorten(message))
+
+    if not callable(answer):
+        return result(0, NOT_YET, f"the answer should be a function, got {type(answer).__name__} {answer!r}")
+    try:
+        with _time_limit(TIME_LIMIT_S):
+            t.checker(answer)
+    except NotImplementedError:
+        return result(0, NOT_ATTEMPTED, "replace the line raise NotImplementedError(...) with your answer")
+    except Mismatch as e:
+        return result(0, NOT_YET, str(e))
+    except _TimeUp:
+        return result(0, NOT_YET, f"the check took longer than {TIME_LIMIT_S:g} s: does your function loop forever?")
+    except (Exception, SystemExit) as e:
+        if not _student_code_involved(e):
+            # raised while calling the answer or handling what it returned
+            return result(0, NOT_YET, f"{type(e).__name__}: {e} (does your function take the arguments "
+                                      "and return the kind of value the task asks for?)")
+        return result(0, NOT_YET, f"your function raised {type(e).__name__}: {e}{_where_student_failed(e)}")
+    return result(t.points, PASSED, t.title)
+
+
+def _record(r: Result) -> None:
+    _RESULTS[r.task] = r
+    path = os.environ.get(RESULTS_ENV)
+    if path:
+        line = json.dumps(dict(asdict(r), cwd=os.getcwd()), ensure_ascii=False)
+        with open(path, "a", encoding="utf-8") as f:
+            f.write(line + "\n")
+
+
+def check(task_id: str, answer) -> None:
+    """Check the student's ``answer`` (a function) for task ``task_id``; print the verdict.
+
+    Records the result for :func:`summary` and the grade command. Never raises: a blank
+    answer (``raise NotImplementedError``) is "not attempted", a wrong one "not yet" with a
+    message naming the input, the expected value and what came back.
+
+    >>> check("99.nothing", print)
+    ✘ 99.nothing cannot be checked: there are no tasks of chapter 99: no module kr5lib.grading.ch99
+    """
+    try:
+        t = lookup(task_id)
+    except KeyError as e:
+        print(f"✘ {task_id} cannot be checked: {e.args[0]}")
+        return None
+    except Exception as e:      # a broken chapter module must not crash the student's notebook
+        print(f"✘ {task_id} cannot be checked: the tasks of chapter {task_id[:2]} failed to load "
+              f"({type(e).__name__}: {e}); please tell your instructor")
+        return None
+    r = _run(t, answer)
+    try:
+        _record(r)
+    except OSError as e:
+        print(f"(the result could not be saved for grading: {e})")
+    print(r.line())
+    return None
+
+
+def results() -> dict[str, Result]:
+    """The latest result of every task checked in this process, by task id."""
+    return dict(_RESULTS)
+
+
+def clear() -> None:
+    """Forget the results of this process (a fresh start, as in a new kernel)."""
+    _RESULTS.clear()
+
+
+def tally(recorded: dict, tasks: list[Task]) -> tuple[float, int, list[Result]]:
+    """Score ``tasks`` from ``recorded`` results (task id -> Result or its dict).
+
+    Returns (score, max, one Result per task); a task without a result is "not checked".
+
+    >>> t = Task("99.x", 2, "x", None)
+    >>> tally({}, [t])[:2]
+    (0, 2)
+    """
+    rows = []
+    for t in tasks:
+        r = recorded.get(t.id)
+        if r is None:
+            rows.append(Result(t.id, t.title, 0, t.points, NOT_CHECKED, "its check cell did not run"))
+            continue
+        if isinstance(r, dict):
+            r = Result(**{k: r[k] for k in ("task", "title", "points", "max", "status", "message")})
+        # The points of a task are the module's, whatever a result claims.
+        rows.append(Result(t.id, t.title, t.points if r.status == PASSED else 0, t.points, r.status, r.message))
+    return sum(r.points for r in rows), sum(t.points for t in tasks), rows
+
+
+def table(rows: list[Result], score: float, maximum: int) -> str:
+    """The rows as a plain-text table with a total line."""
+    width = max([len(r.task) for r in rows] + [4])
+    lines = [f"{'task':<{width}}  points  result"]
+    for r in rows:
+        lines.append(f"{r.task:<{width}}  {r.points:>2g} / {r.max:<2d} {r.status}: {r.message}")
+    lines.append(f"{'total':<{width}}  {score:>2g} / {maximum:<2d}")
+    return "\n".join(lines)
+
+
+def summary(chapter: str | None = None) -> None:
+    """Print the table of every task of the chapter(s) checked so far, with the total.
+
+    ``chapter`` (``"05"``) picks one; by default the chapters of the tasks checked in this
+    process. Never raises.
+    """
+    chapters = [f"{int(chapter):02d}"] if chapter is not None else sorted({k[:2] for k in _RESULTS})
+    if not chapters:
+        print("No task has been checked yet: run the check cells first.")
+        return None
+    tasks = [t for c in chapters for t in tasks_of(c)]
+    score, maximum, rows = tally(_RESULTS, tasks)
+    print(table(rows, score, maximum))
+    if maximum and score == maximum:
+        print("All tasks passed.")
+    return None
