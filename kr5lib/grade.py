@@ -70,6 +70,11 @@ def _kernel_env(tmp: Path, results_file: Path) -> dict:
                      ("JUPYTER_RUNTIME_DIR", "jupyter/runtime"), ("IPYTHONDIR", "ipython"),
                      ("MPLCONFIGDIR", "matplotlib")):
         env.setdefault(var, str(tmp / ".state" / sub))
+        try:
+            Path(env[var]).mkdir(parents=True, exist_ok=True)
+        except OSError:
+            env[var] = str(tmp / ".state" / sub)        # unwritable: the run's own folder instead
+            Path(env[var]).mkdir(parents=True, exist_ok=True)
     return env
 
 
@@ -91,7 +96,7 @@ def _execute(nb, workdir: Path, env: dict, timeout_s: float) -> tuple[list[dict]
         resources={"metadata": {"path": str(workdir)}})
     reason = None
     try:
-        client.execute(env=env, cwd=str(workdir))
+        client.execute(env=env)
     except CellTimeoutError:
         reason = f"timed out: cell {current['index']} was still running after {timeout_s:g} s in all"
     except DeadKernelError:
