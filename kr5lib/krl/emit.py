@@ -1,0 +1,341 @@
+"""Write a :class:`~kr5lib.krl.program.Program` as KRL: NAME.src and NAME.dat (seed 4.2.2, App. A).
+
+The .src holds the header lines, ``DEF NAME( )``, every declaration before the first statement,
+the INI fold, then one fold per command in the style of the seed's Appendix A; the .dat declares
+every point (E6AXIS for axes, E6POS with S and T for poses) and the PDAT/LDAT motion data.
+Velocities are whole percent 1..100 of each axis's maximum (Table 4.1, lab column), CP speeds
+m/s. Files use CRLF line endings, as the controller's editor writes them.
+
+The cycloid of seed 4.2.3 (eq. 4.5-4.6) is written in one of two forms:
+
+* ``loop``: the seed's runtime FOR loop, with its mistakes fixed. Step I of N ends at
+  t_I = I T / N, so the point is ``I/N - SIN(I*360/N)/2pi`` of the way (the seed wrote
+  ``(I+1)/(N-1)`` there but ``I/(N-1)`` in the sine); the loop runs every step (the seed's
+  ``STEP 2`` halved N); the speed of each axis is the absolute value of eq. 4.6 at the middle
+  of the step (the seed's signed value gave a negative $VEL_AXIS for a move in the negative
+  direction), and every speed below 1 % is raised to 1 % (the seed lifted only an exact 0).
+  The last step ends exactly on the target with an exact stop.
+* ``points``: the same points and speeds computed here and written out, the points in the .dat.
+
+>>> from kr5lib.krl.program import Program
+>>> src, dat = emit(Program("DEMO").home([0, -90, 90, 0, 0, 0]))
+>>> src.splitlines()[4]
+'DEF DEMO( )'
+>>> [l for l in dat.splitlines() if l.startswith("DECL E6AXIS")][0][:40]
+'DECL E6AXIS XHOME={A1 0.0,A2 -90.0,A3 90'
+"""
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+
+import numpy as np
+
+from . import program as pm
+
+__all__ = ["emit", "write_program", "fmt_real", "whole_percent", "cycloid_steps", "VEL_DIVISORS",
+           "TWO_PI_TEXT", "HEADER"]
+
+HEADER = ("&ACCESS RVP", "&REL 1", r"&PARAM TEMPLATE = C:\KRC\Roboter\Template\vorgabe",
+          "&PARAM EDITMASK = *")
+TWO_PI_TEXT = "6.283185307"
+NL = "\r\n"
+
+
+def _vmax():
+    from kr5lib import kuka
+    return np.asarray(kuka.VMAX, float)
+
+
+def fmt_real(x: float) -> str:
+    """A REAL as KRL text: at most 6 decimals, always a decimal point, no -0.0.
+
+    >>> fmt_real(-90), fmt_real(0.1 + 0.2), fmt_real(-1e-9)
+    ('-90.0', '0.3', '0.0')
+    """
+    s = f"{float(x):.6f}".rstrip("0")
+    if s.endswith("."):
+        s += "0"
+    return "0.0" if s == "-0.0" else s
+
+
+def whole_percent(x: float) -> int:
+    """Round a percent as the controller rounds a REAL assigned to an INT (half away from zero).
+
+    >>> whole_percent(2.5), whole_percent(2.49), whole_percent(-2.5)
+    (3, 2, -3)
+    """
+    return int(math.floor(abs(x) + 0.5)) * (1 if x >= 0 else -1)
+
+
+def _vel_divisors():
+    return [float(v) / 100.0 for v in _vmax()]
+
+
+VEL_DIVISORS = None  # filled on first use (the speed of 1 % of each axis, deg/s)
+
+
+def cycloid_steps(q0_deg, qf_deg, duration_s, steps):
+    """The points (steps, 6) and whole speed percents (steps, 6) of the fixed C_PTP cycloid.
+
+    Eq. 4.5 at the end of each step, t_I = I T / N, and eq. 4.6 at its middle, in percent of
+    each axis's maximum speed, rounded to a whole percent and raised to at least 1 %. The same
+    arithmetic, in the same order, as the runtime loop that :func:`emit` writes.
+
+    >>> pts, pct = cycloid_steps([0, 0, 60, 0, 0, 0], [0, 0, 120, 0, 0, 0], 3.0, 100)
+    >>> pts[-1, 2], pct[49, 2], pct[0, 2]
+    (120.0, 13, 1)
+    """
+    q0 = np.asarray(q0_deg, float)
+    delta = np.asarray(qf_deg, float) - q0
+    N = float(steps)
+    div = _vel_divisors()
+    pts = np.zeros((steps, 6))
+    pct = np.zeros((steps, 6), dtype=int)
+    for i in range(1, steps + 1):
+        frac = i / N - math.sin(math.radians(i * 360.0 / N)) / float(TWO_PI_TEXT)
+        rate = (1.0 - math.cos(math.radians((i - 0.5) * 360.0 / N))) / float(duration_s)
+        for j in range(6):
+            pts[i - 1, j] = q0[j] + delta[j] * frac
+            p = whole_percent(abs(delta[j] * rate) / div[j])
+            pct[i - 1, j] = max(p, 1)
+    pts[-1] = np.asarray(qf_deg, float)
+    return pts, pct
+
+
+def _axis_value(axes):
+    body = ",".join(f"A{i + 1} {fmt_real(v)}" for i, v in enumerate(axes))
+    return "{" + body + ",E1 0.0,E2 0.0,E3 0.0,E4 0.0,E5 0.0,E6 0.0}"
+
+
+def _pos_value(pose, s, t):
+    names = ("X", "Y", "Z", "A", "B", "C")
+    body = ",".join(f"{n} {fmt_real(v)}" for n, v in zip(names, pose))
+    return "{" + body + f",S {int(s)},T {int(t)},E1 0.0,E2 0.0,E3 0.0,E4 0.0,E5 0.0,E6 0.0}}"
+
+
+def _frame_value(frame):
+    names = ("X", "Y", "Z", "A", "B", "C")
+    return "{" + ",".join(f"{n} {fmt_real(v)}" for n, v in zip(names, frame)) + "}"
+
+
+_RSI_LINKS = ([("hPos", k, k + 1) for k in range(1, 7)] + [("hAxis", k, k + 7) for k in range(1, 7)])
+
+
+def emit(program: "pm.Program"):
+    """The text of NAME.src and NAME.dat for a program (checks it first with resolve()).
+
+    Returns ``(src, dat)``, strings with CRLF line endings; the same program gives the same bytes.
+    """
+    motions = {id(r.command): r for r in program.resolve()}
+    name = program.name
+    vdiv = _vel_divisors()
+    has_loop = any(isinstance(c, pm.Cycloid) and (c.form or program.cycloid_form) == "loop"
+                   for c in program.commands)
+    has_rsi = any(isinstance(c, (pm.RsiSetup, pm.RsiOn, pm.RsiOff)) for c in program.commands)
+
+    body, dat = [], []
+    acc = 100.0
+    cptp = 100.0
+    cdis = 10.0
+    home_name = None
+    home_count = 0
+    last_axis_point = None      # name of an E6AXIS point holding the current axes
+    count = 0                   # points P1, P2 ... as in the seed: HOME is not numbered
+
+    def pdat(k, vel):
+        name_ = f"PPDAT{k}" if isinstance(k, int) else k
+        dat.append(f"DECL PDAT {name_}={{VEL {fmt_real(vel)},ACC {fmt_real(acc)},APO_DIST {fmt_real(cptp)}}}")
+        return name_
+
+    for cmd in program.commands:
+        r = motions.get(id(cmd))
+        if r is not None and not isinstance(cmd, (pm.Home, pm.GoHome)):
+            count += 1
+        if isinstance(cmd, (pm.Home, pm.GoHome, pm.PtpAxes, pm.PtpPose)):
+            vel = whole_percent(cmd.vel_pct)
+            k = count
+            cont = " CONT" if getattr(cmd, "approx", False) else ""
+            suffix = " C_PTP" if getattr(cmd, "approx", False) else ""
+            if isinstance(cmd, pm.Home):
+                home_count += 1
+                home_name = "XHOME" if home_count == 1 else f"XHOME{home_count}"
+                dat.append(f"DECL E6AXIS {home_name}={_axis_value(r.axes_deg)}")
+                label, point = "HOME", home_name
+                k = "PHOME" if home_count == 1 else f"PHOME{home_count}"
+            elif isinstance(cmd, pm.GoHome):
+                label, point = "HOME", home_name
+                k = f"PHOME_GO{r.index}"
+            elif isinstance(cmd, pm.PtpAxes):
+                label, point = f"P{k}", f"XP{k}"
+                dat.append(f"DECL E6AXIS {point}={_axis_value(cmd.axes_deg)}")
+            else:
+                label, point = f"P{k}", f"XP{k}"
+                dat.append(f"DECL E6POS {point}={_pos_value(cmd.pose_mm, cmd.status, cmd.turn)}")
+            pd = pdat(k, vel)
+            what = {pm.Home: " (define HOME and move there)", pm.GoHome: " (back to HOME)"}.get(type(cmd), "")
+            body += [f";FOLD PTP {label}{cont} Vel={vel} % {pd}{what}",
+                     "  $BWDSTART=FALSE",
+                     f"  PDAT_ACT={pd}",
+                     f"  BAS(#PTP_PARAMS,{vel})"]
+            if isinstance(cmd, pm.Home):
+                body.append(f"  $H_POS={home_name}")
+            body += [f"  PTP {point}{suffix}", ";ENDFOLD"]
+            last_axis_point = point if not isinstance(cmd, pm.PtpPose) else None
+        elif isinstance(cmd, (pm.Lin, pm.Circ)):
+            k = count
+            kind = "LIN" if isinstance(cmd, pm.Lin) else "CIRC"
+            cont = " CONT" if cmd.approx else ""
+            suffix = " C_DIS" if cmd.approx else ""
+            dat.append(f"DECL E6POS XP{k}={_pos_value(cmd.pose_mm, cmd.status, cmd.turn)}")
+            if kind == "CIRC":
+                dat.append(f"DECL E6POS XP{k}_AUX={_pos_value(cmd.aux_mm, cmd.status, cmd.turn)}")
+            dat.append(f"DECL LDAT LCPDAT{k}={{VEL {fmt_real(cmd.vel_m_s)},ACC {fmt_real(acc)},"
+                       f"APO_DIST {fmt_real(cdis)}}}")
+            target = f"XP{k}_AUX, XP{k}" if kind == "CIRC" else f"XP{k}"
+            body += [f";FOLD {kind} P{k}{cont} Vel={fmt_real(cmd.vel_m_s)} m/s % LCPDAT{k}",
+                     "  $BWDSTART=FALSE",
+                     f"  LDAT_ACT=LCPDAT{k}",
+                     f"  BAS(#CP_PARAMS,{fmt_real(cmd.vel_m_s)})",
+                     f"  {kind} {target}{suffix}",
+                     ";ENDFOLD"]
+            last_axis_point = None
+        elif isinstance(cmd, pm.Cycloid):
+            k = count
+            form = cmd.form or program.cycloid_form
+            steps = int(cmd.steps)
+            T = float(cmd.duration_s)
+            if last_axis_point is None:
+                start_point = f"XP{k}_START"
+                dat.append(f"DECL E6AXIS {start_point}={_axis_value(r.start_deg)}")
+            else:
+                start_point = last_axis_point
+            dat.append(f"DECL E6AXIS XP{k}={_axis_value(cmd.axes_deg)}")
+            pd = pdat(k, 100)
+            body += [f";FOLD PTP P{k} CYCLOID T={fmt_real(T)} s N={steps} ({form}) % {pd}",
+                     "  $BWDSTART=FALSE",
+                     f"  PDAT_ACT={pd}",
+                     "  BAS(#PTP_PARAMS,100)"]
+            if form == "loop":
+                body += [f"  N = {steps}", f"  T = {fmt_real(T)}", "  N1 = N"]
+                body += [f"  CYC_DEL.A{j} = XP{k}.A{j}-{start_point}.A{j}" for j in range(1, 7)]
+                body += ["  FOR I = 1 TO N1",
+                         f"    TMP_RL1 = I/N - SIN(I*360.0/N)/{TWO_PI_TEXT}",
+                         "    TMP_RL2 = (1.0 - COS((I-0.5)*360.0/N))/T"]
+                for j in range(1, 7):
+                    body += [f"    CYC_PT.A{j} = {start_point}.A{j} + CYC_DEL.A{j}*TMP_RL1",
+                             f"    J = ABS(CYC_DEL.A{j}*TMP_RL2)/{vdiv[j - 1]:g}",
+                             "    IF J < 1 THEN",
+                             "      J = 1",
+                             "    ENDIF",
+                             f"    $VEL_AXIS[{j}] = J"]
+                body += ["    IF I < N1 THEN",
+                         "      PTP CYC_PT C_PTP",
+                         "    ELSE",
+                         f"      PTP XP{k}",
+                         "    ENDIF",
+                         "  ENDFOR"]
+            else:
+                pts, pct = cycloid_steps(r.start_deg, cmd.axes_deg, T, steps)
+                prev = [None] * 6
+                for i in range(steps):
+                    for j in range(6):
+                        if pct[i, j] != prev[j]:
+                            body.append(f"  $VEL_AXIS[{j + 1}] = {pct[i, j]}")
+                            prev[j] = pct[i, j]
+                    if i < steps - 1:
+                        dat.append(f"DECL E6AXIS XP{k}_{i + 1}={_axis_value(pts[i])}")
+                        body.append(f"  PTP XP{k}_{i + 1} C_PTP")
+                    else:
+                        body.append(f"  PTP XP{k}")
+            body.append(";ENDFOLD (PTP CYCLOID)")
+            last_axis_point = f"XP{k}"
+        elif isinstance(cmd, pm.Wait):
+            body.append(f"WAIT SEC {fmt_real(cmd.seconds)}")
+        elif isinstance(cmd, pm.AccAxis):
+            acc = cmd.acc_pct
+            body.append(f"; ACC AXIS {fmt_real(acc)} %: the moves below accelerate at this percent")
+        elif isinstance(cmd, pm.Approx):
+            cptp = cptp if cmd.cptp_pct is None else cmd.cptp_pct
+            cdis = cdis if cmd.cdis_mm is None else cmd.cdis_mm
+            body.append(f"; APPROX: $APO.CPTP {fmt_real(cptp)} %, $APO.CDIS {fmt_real(cdis)} mm for the moves below")
+        elif isinstance(cmd, pm.Tool):
+            body += [";FOLD TOOL FRAME", f"  $TOOL={_frame_value(cmd.frame)}", ";ENDFOLD"]
+        elif isinstance(cmd, pm.Base):
+            body += [";FOLD BASE FRAME", f"  $BASE={_frame_value(cmd.frame)}", ";ENDFOLD"]
+        elif isinstance(cmd, pm.RsiSetup):
+            body += [f";FOLD RSI SETUP % IP {cmd.ip} % PORT {cmd.port}",
+                     f'  IP[] = "{cmd.ip}"', f"  PORT = {cmd.port}", "  CYCLE = 1",
+                     "  RSI_RET = ST_MONITOR(hMonitor, 0, IP[], PORT, CYCLE)",
+                     "  RSI_RET = ST_ACTAXIS(hAxis, 0)",
+                     "  RSI_RET = ST_ACTPOS(hPos, 0)",
+                     "  RSI_RET = ST_SETPARAM(hMonitor, 1, 1.0)"]
+            body += [f"  RSI_RET = ST_NEWLINK({h}, {a}, hMonitor, {b})" for h, a, b in _RSI_LINKS]
+            body.append(";ENDFOLD (RSI SETUP)")
+        elif isinstance(cmd, pm.RsiOn):
+            body.append("RSI_RET = ST_ON()")
+        elif isinstance(cmd, pm.RsiOff):
+            body.append("RSI_RET = ST_OFF()")
+
+    decls = []
+    if has_loop:
+        decls += ["  DECL INT I, J, N1", "  DECL REAL TMP_RL1, TMP_RL2, N, T", "  DECL AXIS CYC_PT, CYC_DEL"]
+    if has_rsi:
+        decls += ["  DECL RSIERR RSI_RET", "  DECL INT hMonitor, hAxis, hPos, PORT, CYCLE", "  DECL CHAR IP[16]"]
+    src = list(HEADER) + [f"DEF {name}( )"]
+    if decls:
+        src += [";FOLD DECLARATIONS"] + decls + [";ENDFOLD (DECLARATIONS)"]
+    src += [";FOLD INI",
+            "  ;FOLD BASISTECH INI",
+            "    GLOBAL INTERRUPT DECL 3 WHEN $STOPMESS==TRUE DO IR_STOPM ( )",
+            "    INTERRUPT ON 3",
+            "    BAS (#INITMOV,0 )",
+            "  ;ENDFOLD (BASISTECH INI)",
+            "  ;FOLD USER INI",
+            "    ;Make your modifications here",
+            "  ;ENDFOLD (USER INI)",
+            ";ENDFOLD (INI)"]
+    src += body + ["END"]
+    datf = list(HEADER) + [f"DEFDAT {name}",
+                           ";FOLD EXTERNAL DECLARATIONS",
+                           "EXT BAS (BAS_COMMAND :IN,REAL :IN )",
+                           ";ENDFOLD (EXTERNAL DECLARATIONS)"] + dat + ["ENDDAT"]
+    return NL.join(src) + NL, NL.join(datf) + NL
+
+
+def _umask():
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def write_program(program: "pm.Program", outdir, name: str | None = None):
+    """Write OUTDIR/NAME.src and OUTDIR/NAME.dat; return their paths.
+
+    Everything is checked and rendered in memory first; then both files are written to
+    temporary files in OUTDIR and renamed over the old ones only when both are complete, so an
+    error leaves earlier files exactly as they were.
+    """
+    if name is not None:
+        program.name = pm.check_name(name)
+    src, dat = emit(program)
+    outdir = os.fspath(outdir)
+    os.makedirs(outdir, exist_ok=True)
+    paths = [os.path.join(outdir, program.name + ext) for ext in (".src", ".dat")]
+    temps = []
+    try:
+        for text in (src, dat):
+            fd, tmp = tempfile.mkstemp(prefix=".krl-", dir=outdir)
+            temps.append(tmp)
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(text.encode("ascii"))
+            os.chmod(tmp, 0o666 & ~_umask())
+        for tmp, path in zip(temps, paths):
+            os.replace(tmp, path)
+        temps = []
+    finally:
+        for tmp in temps:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    return paths

@@ -1,0 +1,164 @@
+"""Cartesian paths of LIN and CIRC as the controller interpolates them, turned into axes.
+
+LIN: the TCP moves on the straight line from start to end, the orientation turns on the
+shortest rotation between them (slerp). CIRC: the TCP moves on the circle through start,
+auxiliary point and end, the orientation turns from start to end as in LIN. Both keep the
+status S of the start (the IK branch does not change during a CP motion) and keep A4 and A6
+continuous (no jump of 360 deg). Positions mm, angles deg; frames are 4x4 with mm.
+
+>>> import numpy as np
+>>> T0 = np.eye(4); T1 = np.eye(4); T1[0, 3] = 100.0
+>>> lin_frames(T0, T1, np.array([0.0, 0.5, 1.0]))[:, 0, 3]
+array([  0.,  50., 100.])
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["lin_frames", "circ_frames", "path_length_mm", "frames_to_axes", "check_cartesian_path"]
+
+
+def _rot_log(R):
+    """Axis-angle vector (rad) of a rotation matrix (3, 3)."""
+    c = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
+    angle = np.arccos(c)
+    if angle < 1e-12:
+        return np.zeros(3)
+    if np.pi - angle < 1e-6:
+        # near 180 deg: axis from the symmetric part
+        M = (R + np.eye(3)) / 2.0
+        k = int(np.argmax(np.diag(M)))
+        axis = M[:, k] / np.sqrt(max(M[k, k], 1e-300))
+        return axis / np.linalg.norm(axis) * angle
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / (2.0 * np.sin(angle))
+    return w * angle
+
+
+def _rot_exp(w):
+    """Rotation matrices (..., 3, 3) of axis-angle vectors (..., 3) (Rodrigues)."""
+    w = np.asarray(w, float)
+    th = np.linalg.norm(w, axis=-1, keepdims=True)
+    k = np.where(th > 1e-15, w / np.where(th > 1e-15, th, 1.0), 0.0)
+    K = np.zeros(w.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = k[..., 2], -k[..., 1], k[..., 0]
+    s = np.sin(th)[..., None]
+    c = np.cos(th)[..., None]
+    return np.eye(3) + s * K + (1 - c) * (K @ K)
+
+
+def _slerp(R0, R1, s):
+    w = _rot_log(R0.T @ R1)
+    return R0 @ _rot_exp(np.asarray(s, float)[:, None] * w)
+
+
+def orientation_angle_deg(T0, T1):
+    """The angle (deg) of the rotation from frame T0 to frame T1."""
+    return float(np.degrees(np.linalg.norm(_rot_log(T0[:3, :3].T @ T1[:3, :3]))))
+
+
+def lin_frames(T0, T1, s):
+    """Frames (len(s), 4, 4) along the LIN from T0 to T1 at path fractions s in [0, 1]."""
+    s = np.asarray(s, float)
+    out = np.zeros(s.shape + (4, 4))
+    out[..., 3, 3] = 1.0
+    out[..., :3, 3] = T0[:3, 3] + s[:, None] * (T1[:3, 3] - T0[:3, 3])
+    out[..., :3, :3] = _slerp(T0[:3, :3], T1[:3, :3], s)
+    return out
+
+
+def _circle(p0, pa, p1):
+    """Centre, radius, in-plane unit vectors u, v and the swept angle of the circle p0 -> pa -> p1."""
+    a, b = pa - p0, p1 - p0
+    n = np.cross(a, b)
+    nn = np.dot(n, n)
+    if nn < 1e-6 * max(np.dot(a, a) * np.dot(b, b), 1e-12):
+        raise ValueError("CIRC: start, auxiliary and end points lie on one line (no circle through them)")
+    centre = p0 + (np.dot(a, a) * np.cross(b, n) + np.dot(b, b) * np.cross(n, a)) / (2.0 * nn)
+    r = float(np.linalg.norm(p0 - centre))
+    u = (p0 - centre) / r
+    nz = n / np.sqrt(nn)
+    v = np.cross(nz, u)
+
+    def ang(p):
+        d = p - centre
+        return float(np.arctan2(np.dot(d, v), np.dot(d, u))) % (2 * np.pi)
+
+    return centre, r, u, v, ang(p1)
+
+
+def circ_frames(T0, Taux, T1, s):
+    """Frames along the CIRC from T0 through Taux's position to T1 at path fractions s."""
+    s = np.asarray(s, float)
+    c, r, u, v, sweep = _circle(T0[:3, 3], Taux[:3, 3], T1[:3, 3])
+    phi = s * sweep
+    out = np.zeros(s.shape + (4, 4))
+    out[..., 3, 3] = 1.0
+    out[..., :3, 3] = c + r * (np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * v)
+    out[..., :3, :3] = _slerp(T0[:3, :3], T1[:3, :3], s)
+    return out
+
+
+def path_length_mm(kind, T0, T1, Taux=None):
+    """Length (mm) of the TCP path of a LIN or CIRC."""
+    if kind == "LIN":
+        return float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
+    c, r, u, v, sweep = _circle(T0[:3, 3], Taux[:3, 3], T1[:3, 3])
+    return r * sweep
+
+
+def frames_to_axes(flanges, start_deg):
+    """Axes (N, 6) deg for flange frames (N, 4, 4) in $ROBROOT, on the start's IK branch.
+
+    The branch is the start's status S; A4 and A6 are unwrapped to be continuous from the start.
+    Rows where the branch does not exist are NaN.
+    """
+    from kr5lib import kuka
+    start = np.asarray(start_deg, float)
+    S, _ = kuka.status_turn(start)
+    poses = kuka.matrix_to_pose(flanges)
+    sols = kuka.inverse_batch(poses.reshape(-1, 6), near=start)[:, int(S), :]
+    out = sols.copy()
+    prev = start.copy()
+    for k in range(len(out)):
+        row = out[k]
+        if np.isnan(row).any():
+            continue
+        for j in (3, 5):
+            row[j] += 360.0 * np.round((prev[j] - row[j]) / 360.0)
+        prev = row
+    return out
+
+
+def check_cartesian_path(cmd, start_deg, end_deg, tool, base, samples=33):
+    """Raise ValueError saying where a LIN or CIRC leaves the reach or the axis limits."""
+    from kr5lib import kuka
+    kind = type(cmd).__name__.upper()
+    Tstart = np.linalg.inv(base) @ kuka.forward_matrix(np.asarray(start_deg, float)) @ tool
+    Tend = kuka.pose_to_matrix(np.array(cmd.pose_mm))
+    s = np.linspace(0.0, 1.0, samples)
+    if kind == "LIN":
+        frames = lin_frames(Tstart, Tend, s)
+    else:
+        frames = circ_frames(Tstart, kuka.pose_to_matrix(np.array(cmd.aux_mm)), Tend, s)
+    flanges = base @ frames @ np.linalg.inv(tool)
+    axes = frames_to_axes(flanges, start_deg)
+    for k, row in enumerate(axes):
+        if np.isnan(row).any():
+            raise ValueError(f"{kind} leaves the robot's reach {100 * s[k]:.0f} % along the path "
+                             f"(at X {frames[k, 0, 3]:.1f} Y {frames[k, 1, 3]:.1f} Z {frames[k, 2, 3]:.1f} mm)")
+        bad = kuka.limit_violations(row)
+        if bad:
+            i, v, lo, hi = bad[0]
+            raise ValueError(f"{kind} takes A{i + 1} to {v:.1f} deg, beyond its limit {lo:g} .. {hi:g} deg, "
+                             f"{100 * s[k]:.0f} % along the path")
+    if np.abs(axes[-1] - np.asarray(end_deg, float)).max() > 1e-3:
+        S, T = kuka.status_turn(np.asarray(start_deg, float))
+        raise ValueError(f"{kind} keeps the status of its start (S {int(S)}) and ends on axes "
+                         f"{np.round(axes[-1], 3).tolist()}, not on the axes its S and T give "
+                         f"{np.round(np.asarray(end_deg, float), 3).tolist()}: give the end S {int(S)} and the T "
+                         f"of those axes, or move there with TRAP POS")
+    jump = np.abs(np.diff(np.vstack([np.asarray(start_deg, float), axes]), axis=0)).max()
+    if jump > 45.0:
+        raise ValueError(f"{kind} passes through a singularity (an axis would jump {jump:.0f} deg between "
+                         "two path points)")

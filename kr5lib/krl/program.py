@@ -1,0 +1,478 @@
+"""The program model: what a KRL program for the KR 5 arc says, before it is written as KRL.
+
+Seed 4.2.2 lists the commands its code generator writes (PTP AXIS, PTP POS, C_PTP, LIN, CIRC,
+HOME, WAIT, RSI setup, RSI ON/OFF) and 4.2.3 adds the cycloid as a chain of short C_PTP moves.
+A :class:`Program` is a list of such commands; notebooks build one directly, and
+:mod:`kr5lib.krl.inputfmt` builds one from a text file in the seed's Input.txt format.
+
+Units at this boundary are the controller's: axes in degrees (A1..A6 with the controller's
+signs), positions in mm, orientations A, B, C in degrees, PTP speeds and accelerations in percent
+of each axis's maximum (Table 4.1, lab column), CP speeds in m/s, times in s.
+
+:meth:`Program.resolve` checks every command against the robot (axis limits, reach, status and
+turn, speeds, times, step counts) and returns the axes each motion ends at; every error is a
+:class:`ProgramError` that names the place (``FILE:LINE: what is wrong``) when the command came
+from a file.
+
+>>> p = Program("DEMO")
+>>> p.home([0, -90, 90, 0, 0, 0]).ptp([10, -90, 90, 0, 0, 0], vel_pct=50)
+Program('DEMO', 2 commands)
+>>> [m.axes_deg[0] for m in p.resolve()]
+[0.0, 10.0]
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "ProgramError", "Where", "Program", "Resolved", "KRL_KEYWORDS", "check_name",
+    "Home", "GoHome", "PtpAxes", "PtpPose", "Lin", "Circ", "Wait", "Cycloid", "AccAxis",
+    "Approx", "Tool", "Base", "RsiSetup", "RsiOn", "RsiOff", "MAX_NAME",
+]
+
+MAX_NAME = 24
+
+KRL_KEYWORDS = frozenset("""
+AND ANIN ANOUT B_AND B_EXOR B_NOT B_OR BOOL BRAKE C_DIS C_ORI C_PTP C_VEL CASE CAST_FROM
+CAST_TO CHAR CIRC CIRC_REL CONST CONTINUE DECL DEF DEFAULT DEFDAT DEFFCT DELAY DIGIN DO ELSE
+END ENDDAT ENDFCT ENDFOR ENDIF ENDLOOP ENDSWITCH ENDWHILE ENUM EXIT EXOR EXT EXTFCT FALSE FOR
+GLOBAL GOTO HALT IF IMPORT INT INTERRUPT IS LIN LIN_REL LOOP MAXIMUM MINIMUM NOT OR PRIO PTP
+PTP_REL PUBLIC PULSE REAL REPEAT RESUME RETURN SEC SIGNAL STRUC SWITCH THEN TO TRIGGER TRUE
+UNTIL WAIT WHEN WHILE STEP ENDFOLD FOLD
+""".split())
+
+_NAME_RE = re.compile(r"[A-Za-z_$][A-Za-z0-9_$]*\Z")
+
+
+class ProgramError(ValueError):
+    """A program that cannot be generated or run; str() is ``FILE:LINE: what is wrong``.
+
+    >>> str(ProgramError("TRAP AXIS needs 7 numbers, got 6", Where("Input.txt", 7)))
+    'Input.txt:7: TRAP AXIS needs 7 numbers, got 6'
+    """
+
+    def __init__(self, message: str, where: "Where | None" = None):
+        self.message = message
+        self.where = where
+        super().__init__(str(self))
+
+    def __str__(self):
+        return f"{self.where}: {self.message}" if self.where is not None else self.message
+
+
+@dataclass(frozen=True)
+class Where:
+    """The file and line a command came from (line counts from 1)."""
+    file: str
+    line: int
+
+    def __str__(self):
+        return f"{self.file}:{self.line}"
+
+
+def check_name(name: str, where: Where | None = None) -> str:
+    """Return the KRL program name in capitals, or raise ProgramError saying what is wrong.
+
+    At most 24 characters of A-Z, 0-9, _ and $, not starting with a digit, not a keyword.
+
+    >>> check_name("kukasrc")
+    'KUKASRC'
+    """
+    if not isinstance(name, str) or not _NAME_RE.match(name or ""):
+        raise ProgramError(f"program name {name!r} is not a valid KRL name: use letters, digits, "
+                           "_ and $, not starting with a digit", where)
+    if len(name) > MAX_NAME:
+        raise ProgramError(f"program name {name!r} has {len(name)} characters; KRL allows at most "
+                           f"{MAX_NAME}", where)
+    if name.upper() in KRL_KEYWORDS:
+        raise ProgramError(f"program name {name!r} is a KRL keyword", where)
+    return name.upper()
+
+
+# ---------------------------------------------------------------------------------------------
+# Commands. Every one carries where it came from (None when built in Python).
+
+def _six(values, what, where):
+    try:
+        arr = np.asarray(values, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ProgramError(f"{what} must be numbers, got {values!r}", where) from None
+    if arr.size != 6:
+        raise ProgramError(f"{what} needs 6 numbers, got {arr.size}", where)
+    if not np.all(np.isfinite(arr)):
+        raise ProgramError(f"{what} has a value that is not a finite number: {arr.tolist()}", where)
+    return tuple(float(v) + 0.0 for v in arr)
+
+
+@dataclass(frozen=True)
+class Home:
+    """HOME AXIS: define the home position and move there (PTP at vel_pct)."""
+    axes_deg: tuple
+    vel_pct: float = 25.0
+    where: Where | None = None
+
+
+@dataclass(frozen=True)
+class GoHome:
+    """GO HOME: PTP back to the home position defined before."""
+    vel_pct: float = 25.0
+    where: Where | None = None
+
+
+@dataclass(frozen=True)
+class PtpAxes:
+    """PTP to axes (TRAP AXIS): the controller's synchronised trapezoid at vel_pct."""
+    axes_deg: tuple
+    vel_pct: float = 100.0
+    approx: bool = False
+    where: Where | None = None
+
+
+@dataclass(frozen=True)
+class PtpPose:
+    """PTP to a pose X, Y, Z (mm), A, B, C (deg) with status S and turn T."""
+    pose_mm: tuple
+    status: int
+    turn: int
+    vel_pct: float = 100.0
+    approx: bool = False
+    where: Where | None = None
+
+
+@dataclass(frozen=True)
+class Lin:
+    """LIN to a pose with S and T, at vel_m_s along a straight line."""
+    pose_mm: tuple
+    status: int
+    turn: int
+    vel_m_s: float = 0.2
+    approx: bool = False
+    where: Where | None = None
+
+
+@dataclass(frozen=True)
+class Circ:
+    """CIRC through an auxiliary point to a pose with S and T, at vel_m_s."""
+    aux_mm: tuple
+    pose_mm: tuple
+    status: int
+    turn: int
+    vel_m_s: float = 0.2
+    approx: bool = False
+    where: Where | None = None
+
+
+@dataclass(frozen=True)
+class Wait:
+    """WAIT SEC seconds."""
+    seconds: float
+    where: Where | None = None
+
+
+@dataclass(frozen=True)
+class Cycloid:
+    """The cycloid of eq. 4.5-4.6 to axes in duration_s, as ``steps`` C_PTP moves (seed 4.2.3).
+
+    ``form`` is "loop" (the seed's runtime FOR loop, fixed) or "points" (precomputed points in
+    the .dat); None leaves the choice to the program's ``cycloid_form``.
+    """
+    axes_deg: tuple
+    duration_s: float
+    steps: int
+    form: str | None = None
+    where: Where | None = None
+
+
+@dataclass(frozen=True)
+class AccAxis:
+    """ACC AXIS: the acceleration percent of the PTP moves that follow."""
+    acc_pct: float
+    where: Where | None = None
+
+
+@dataclass(frozen=True)
+class Approx:
+    """APPROX: $APO.CPTP (percent) and $APO.CDIS (mm) of the approximated moves that follow."""
+    cptp_pct: float | None = None
+    cdis_mm: float | None = None
+    where: Where | None = None
+
+
+@dataclass(frozen=True)
+class Tool:
+    """TOOL FRAME: $TOOL, the TCP in the flange frame (mm, deg)."""
+    frame: tuple
+    where: Where | None = None
+
+
+@dataclass(frozen=True)
+class Base:
+    """BASE FRAME: $BASE, the work frame in $ROBROOT (mm, deg)."""
+    frame: tuple
+    where: Where | None = None
+
+
+@dataclass(frozen=True)
+class RsiSetup:
+    """RSI SETUP: the seed's monitor of actual axes and pose sent to ip:port every cycle."""
+    ip: str = "192.168.1.60"
+    port: int = 6000
+    where: Where | None = None
+
+
+@dataclass(frozen=True)
+class RsiOn:
+    """RSI ON: ST_ON(), the monitor starts sending (the replay log starts)."""
+    where: Where | None = None
+
+
+@dataclass(frozen=True)
+class RsiOff:
+    """RSI OFF: ST_OFF(), the monitor stops."""
+    where: Where | None = None
+
+
+MOTIONS = (Home, GoHome, PtpAxes, PtpPose, Lin, Circ, Cycloid)
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """A motion command with the axes it starts and ends at (deg), as :meth:`Program.resolve` found."""
+    command: object
+    start_deg: tuple | None
+    axes_deg: tuple
+    index: int            # 1-based number of the motion: its point is XP<index>
+
+
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class Program:
+    """A KRL program as a list of commands; the builder methods return the program.
+
+    ``cycloid_form`` ("loop" or "points") is used by cycloids that do not choose their own.
+    """
+    name: str = "KUKASRC"
+    commands: list = field(default_factory=list)
+    cycloid_form: str = "loop"
+    source: str | None = None
+
+    def __post_init__(self):
+        self.name = check_name(self.name)
+        if self.cycloid_form not in ("loop", "points"):
+            raise ProgramError(f"cycloid form must be 'loop' or 'points', got {self.cycloid_form!r}")
+
+    def __repr__(self):
+        return f"Program({self.name!r}, {len(self.commands)} commands)"
+
+    def add(self, command):
+        self.commands.append(command)
+        return self
+
+    # builder methods, one per command ----------------------------------------------------
+    def home(self, axes_deg, vel_pct=25.0, where=None):
+        return self.add(Home(_six(axes_deg, "HOME AXIS", where), float(vel_pct), where))
+
+    def go_home(self, vel_pct=25.0, where=None):
+        return self.add(GoHome(float(vel_pct), where))
+
+    def ptp(self, axes_deg, vel_pct=100.0, approx=False, where=None):
+        return self.add(PtpAxes(_six(axes_deg, "PTP AXIS", where), float(vel_pct), bool(approx), where))
+
+    def ptp_pose(self, pose_mm, status, turn, vel_pct=100.0, approx=False, where=None):
+        return self.add(PtpPose(_six(pose_mm, "PTP POS", where), int(status), int(turn),
+                                float(vel_pct), bool(approx), where))
+
+    def lin(self, pose_mm, status, turn, vel_m_s=0.2, approx=False, where=None):
+        return self.add(Lin(_six(pose_mm, "LIN POS", where), int(status), int(turn),
+                            float(vel_m_s), bool(approx), where))
+
+    def circ(self, aux_mm, pose_mm, status, turn, vel_m_s=0.2, approx=False, where=None):
+        return self.add(Circ(_six(aux_mm, "CIRC auxiliary point", where), _six(pose_mm, "CIRC POS", where),
+                             int(status), int(turn), float(vel_m_s), bool(approx), where))
+
+    def wait(self, seconds, where=None):
+        return self.add(Wait(float(seconds), where))
+
+    def cycloid(self, axes_deg, duration_s, steps, form=None, where=None):
+        return self.add(Cycloid(_six(axes_deg, "CYCLOID AXIS", where), float(duration_s), steps, form, where))
+
+    def acc(self, acc_pct, where=None):
+        return self.add(AccAxis(float(acc_pct), where))
+
+    def approximation(self, cptp_pct=None, cdis_mm=None, where=None):
+        return self.add(Approx(None if cptp_pct is None else float(cptp_pct),
+                               None if cdis_mm is None else float(cdis_mm), where))
+
+    def tool(self, frame, where=None):
+        return self.add(Tool(_six(frame, "TOOL FRAME", where), where))
+
+    def base(self, frame, where=None):
+        return self.add(Base(_six(frame, "BASE FRAME", where), where))
+
+    def rsi_setup(self, ip="192.168.1.60", port=6000, where=None):
+        return self.add(RsiSetup(str(ip), int(port), where))
+
+    def rsi_on(self, where=None):
+        return self.add(RsiOn(where))
+
+    def rsi_off(self, where=None):
+        return self.add(RsiOff(where))
+
+    # checks ---------------------------------------------------------------------------------
+    def resolve(self):
+        """Check every command; return a list of :class:`Resolved`, one per motion.
+
+        Raises :class:`ProgramError` naming the command's file and line for: an axis beyond its
+        limit (the axis, the value, the limit), a pose out of reach or without a solution with
+        its S and T, a speed outside 1..100 %, a CP speed that is not positive, a time that is
+        not positive, a step count that is not a whole number of at least 2, a cycloid whose
+        peak speed (eq. 4.6: 2 (qf - q0) / T) exceeds an axis's maximum, GO HOME without HOME,
+        and a first motion that starts from an unknown position.
+        """
+        from kr5lib import kuka
+        from . import geometry
+
+        out = []
+        current = None
+        home = None
+        tool = np.eye(4)
+        base = np.eye(4)
+        for cmd in self.commands:
+            w = cmd.where
+            if isinstance(cmd, (Home, GoHome, PtpAxes, PtpPose)):
+                _check_pct(cmd.vel_pct, "speed", w)
+            if isinstance(cmd, (Lin, Circ)):
+                _check_positive(cmd.vel_m_s, "CP speed (m/s)", w)
+                if cmd.vel_m_s > 2.0:
+                    raise ProgramError(f"CP speed {cmd.vel_m_s:g} m/s is above the 2 m/s the "
+                                       "controller allows ($VEL.CP)", w)
+            if isinstance(cmd, Home):
+                _check_axes(cmd.axes_deg, w)
+                home = cmd.axes_deg
+                target = cmd.axes_deg
+            elif isinstance(cmd, GoHome):
+                if home is None:
+                    raise ProgramError("GO HOME before any HOME AXIS defined the home position", w)
+                target = home
+            elif isinstance(cmd, PtpAxes):
+                _check_axes(cmd.axes_deg, w)
+                target = cmd.axes_deg
+            elif isinstance(cmd, PtpPose):
+                target = _solve_pose(cmd.pose_mm, cmd.status, cmd.turn, tool, base, w)
+            elif isinstance(cmd, (Lin, Circ)):
+                if current is None:
+                    raise ProgramError(f"{_kind(cmd)} cannot be the first motion: the controller "
+                                       "needs a PTP (HOME, TRAP AXIS or TRAP POS) to a known position first", w)
+                target = _solve_pose(cmd.pose_mm, cmd.status, cmd.turn, tool, base, w)
+                try:
+                    geometry.check_cartesian_path(cmd, current, target, tool, base)
+                except ValueError as exc:
+                    raise ProgramError(str(exc), w) from None
+            elif isinstance(cmd, Cycloid):
+                _check_cycloid(cmd, current, w)
+                _check_axes(cmd.axes_deg, w)
+                target = cmd.axes_deg
+            elif isinstance(cmd, Wait):
+                _check_positive(cmd.seconds, "WAIT time (s)", w)
+                continue
+            elif isinstance(cmd, AccAxis):
+                _check_pct(cmd.acc_pct, "acceleration", w)
+                continue
+            elif isinstance(cmd, Approx):
+                if cmd.cptp_pct is not None:
+                    _check_pct(cmd.cptp_pct, "approximation $APO.CPTP", w)
+                if cmd.cdis_mm is not None:
+                    _check_positive(cmd.cdis_mm, "approximation distance $APO.CDIS (mm)", w)
+                continue
+            elif isinstance(cmd, Tool):
+                tool = kuka.pose_to_matrix(np.array(cmd.frame))
+                continue
+            elif isinstance(cmd, Base):
+                base = kuka.pose_to_matrix(np.array(cmd.frame))
+                continue
+            elif isinstance(cmd, RsiSetup):
+                if not (0 < cmd.port < 65536):
+                    raise ProgramError(f"RSI port {cmd.port} is not a port number (1..65535)", w)
+                if not re.fullmatch(r"(\d{1,3})\.(\d{1,3})\.(\d{1,3})\.(\d{1,3})", cmd.ip) or \
+                        any(int(p) > 255 for p in cmd.ip.split(".")):
+                    raise ProgramError(f"RSI address {cmd.ip!r} is not an IPv4 address like 192.168.1.60", w)
+                continue
+            elif isinstance(cmd, (RsiOn, RsiOff)):
+                continue
+            else:
+                raise ProgramError(f"unknown command {cmd!r}", w)
+            out.append(Resolved(cmd, current, tuple(float(v) + 0.0 for v in target), len(out) + 1))
+            current = out[-1].axes_deg
+        return out
+
+
+def _kind(cmd):
+    return {Home: "HOME", GoHome: "GO HOME", PtpAxes: "TRAP AXIS", PtpPose: "TRAP POS", Lin: "LIN",
+            Circ: "CIRC", Cycloid: "CYCLOID"}.get(type(cmd), type(cmd).__name__)
+
+
+def _check_pct(value, what, where):
+    if not (math.isfinite(value) and 1.0 <= value <= 100.0):
+        raise ProgramError(f"{what} {value:g} % is outside 1..100 % (a whole percent of the axis maximum)",
+                           where)
+
+
+def _check_positive(value, what, where):
+    if not (math.isfinite(value) and value > 0):
+        raise ProgramError(f"{what} must be positive, got {value:g}", where)
+
+
+def _check_axes(axes, where):
+    from kr5lib import kuka
+    bad = kuka.limit_violations(np.array(axes))
+    if bad:
+        i, v, lo, hi = bad[0]
+        raise ProgramError(f"A{i + 1} = {v:g} deg is beyond its limit {lo:g} .. {hi:g} deg", where)
+
+
+def _solve_pose(pose, status, turn, tool, base, where):
+    from kr5lib import kuka
+    if not (0 <= status <= 7):
+        raise ProgramError(f"status S {status} is not 0..7 (3 bits)", where)
+    if not (0 <= turn <= 63):
+        raise ProgramError(f"turn T {turn} is not 0..63 (6 bits)", where)
+    flange = base @ kuka.pose_to_matrix(np.array(pose)) @ np.linalg.inv(tool)
+    try:
+        sol = kuka.inverse(kuka.matrix_to_pose(flange), status=status, turn=turn)
+    except kuka.KinematicsError as exc:
+        raise ProgramError(str(exc), where) from None
+    return sol[0]
+
+
+def _check_cycloid(cmd, current, where):
+    from kr5lib import kuka
+    if current is None:
+        raise ProgramError("CYCLOID cannot be the first motion: its start is unknown (begin with HOME AXIS)",
+                           where)
+    _check_positive(cmd.duration_s, "cycloid time (s)", where)
+    steps = cmd.steps
+    if isinstance(steps, float):
+        if not (math.isfinite(steps) and steps == int(steps)):
+            raise ProgramError(f"step count {steps:g} is not a whole number", where)
+        steps = int(steps)
+    if not isinstance(steps, (int, np.integer)) or steps < 2:
+        raise ProgramError(f"step count {steps} must be a whole number of at least 2", where)
+    if steps > 10000:
+        raise ProgramError(f"step count {steps} is more than 10000 (the controller cannot interpolate "
+                           "moves that short)", where)
+    if cmd.form not in (None, "loop", "points"):
+        raise ProgramError(f"cycloid form must be 'loop' or 'points', got {cmd.form!r}", where)
+    # eq. 4.6 peaks at t = T/2 with 2 (qf - q0) / T
+    peak = 2.0 * np.abs(np.array(cmd.axes_deg) - np.array(current)) / cmd.duration_s
+    over = peak > kuka.VMAX * (1 + 1e-12)
+    if over.any():
+        i = int(np.argmax(peak / kuka.VMAX))
+        raise ProgramError(f"cycloid too fast: A{i + 1} would peak at {peak[i]:.1f} deg/s "
+                           f"({100 * peak[i] / kuka.VMAX[i]:.0f} % of its {kuka.VMAX[i]:g} deg/s); "
+                           f"give it at least {2 * abs(cmd.axes_deg[i] - current[i]) / kuka.VMAX[i]:.3f} s",
+                           where)
