@@ -515,3 +515,403 @@ def ptp_independent(axes0_deg, axes1_deg, t, vel_percent=100.0, acc_percent=100.
     Ts = np.where(still, 1.0, T)
     rs = np.where(still, 0.5, ramp)
     return trapezoid(q0, q1, Ts, t, ramp_time=rs), T
+
+
+# ---------------------------------------------------------------------------------------------
+# Cartesian geometry: LIN and CIRC frames (mm), orientation by slerp
+
+def _matrix_to_quaternion(R):
+    """Unit quaternions (w, x, y, z) of rotation matrices (..., 3, 3), w >= 0 (Shepperd)."""
+    R = np.asarray(R, float)
+    tr_ = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
+    cands = np.stack([
+        np.stack([1 + tr_, R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
+                  R[..., 1, 0] - R[..., 0, 1]], -1),
+        np.stack([R[..., 2, 1] - R[..., 1, 2], 1 + 2 * R[..., 0, 0] - tr_,
+                  R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0]], -1),
+        np.stack([R[..., 0, 2] - R[..., 2, 0], R[..., 0, 1] + R[..., 1, 0],
+                  1 + 2 * R[..., 1, 1] - tr_, R[..., 1, 2] + R[..., 2, 1]], -1),
+        np.stack([R[..., 1, 0] - R[..., 0, 1], R[..., 0, 2] + R[..., 2, 0],
+                  R[..., 1, 2] + R[..., 2, 1], 1 + 2 * R[..., 2, 2] - tr_], -1)], -2)
+    # take the candidate with the largest diagonal term: it is the best conditioned
+    diag = np.stack([tr_, R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]], -1)
+    k = np.argmax(diag, axis=-1)
+    q = np.take_along_axis(cands, k[..., None, None], axis=-2)[..., 0, :]
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.where(q[..., :1] < 0, -q, q)
+
+
+def _quaternion_to_matrix(q):
+    w, x, y, z = np.moveaxis(np.asarray(q, float), -1, 0)
+    R = np.empty(np.shape(w) + (3, 3))
+    R[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    R[..., 0, 1] = 2 * (x * y - w * z)
+    R[..., 0, 2] = 2 * (x * z + w * y)
+    R[..., 1, 0] = 2 * (x * y + w * z)
+    R[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    R[..., 1, 2] = 2 * (y * z - w * x)
+    R[..., 2, 0] = 2 * (x * z - w * y)
+    R[..., 2, 1] = 2 * (y * z + w * x)
+    R[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+def slerp(R0, R1, s):
+    """Rotation matrices (N, 3, 3) turning uniformly from R0 to R1 about one fixed axis.
+
+    Spherical linear interpolation of the unit quaternions q0, q1 (the shorter way round):
+    q(s) = (sin((1-s) W) q0 + sin(s W) q1) / sin W with cos W = q0 . q1.  The angular
+    velocity is constant, which is what the controller's LIN orientation ($ORI_TYPE = #VAR)
+    does between the start and end orientation.
+
+    >>> Rz = lambda a: np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    >>> np.allclose(slerp(Rz(0.0), Rz(1.0), [0.25])[0], Rz(0.25))
+    True
+    """
+    q0 = _matrix_to_quaternion(R0)
+    q1 = _matrix_to_quaternion(R1)
+    if np.dot(q0, q1) < 0:
+        q1 = -q1
+    s = np.asarray(s, float)[..., None]
+    cosw = np.clip(np.dot(q0, q1), -1.0, 1.0)
+    W = np.arccos(cosw)
+    if W < 1e-9:                       # (almost) the same orientation: linear is exact enough
+        q = (1 - s) * q0 + s * q1
+    else:
+        q = (np.sin((1 - s) * W) * q0 + np.sin(s * W) * q1) / np.sin(W)
+    return _quaternion_to_matrix(q / np.linalg.norm(q, axis=-1, keepdims=True))
+
+
+def _frame(pose_or_matrix):
+    from kr5lib import kuka
+    a = np.asarray(pose_or_matrix, float)
+    if a.shape == (6,):
+        return kuka.pose_to_matrix(a)
+    if a.shape == (4, 4):
+        return a
+    raise ValueError(f"a pose is X, Y, Z (mm), A, B, C (deg) or a 4x4 frame, got shape {a.shape}")
+
+
+def _path_parameter(s):
+    s = np.atleast_1d(np.asarray(s, float))
+    if s.ndim != 1 or np.any(~np.isfinite(s)) or np.any(s < 0) or np.any(s > 1):
+        raise ValueError("the path parameter s must be a 1-D array of numbers in [0, 1] "
+                         "(0 at the start point, 1 at the end point)")
+    return s
+
+
+def lin(start_pose, end_pose, s):
+    """Frames (N, 4, 4) in mm of a LIN motion at path parameters s in [0, 1].
+
+    The flange origin moves on the straight segment p(s) = p0 + s (p1 - p0), the orientation
+    turns by ``slerp`` from start to end.  Poses are X, Y, Z (mm), A, B, C (deg) or 4x4
+    frames; s comes from a time law, e.g. ``trapezoid(0, 1, T, t).q``.
+
+    >>> F = lin([800, 0, 1000, 0, 90, 0], [800, 300, 1000, 0, 90, 0], [0, 0.5, 1])
+    >>> F[:, :3, 3]
+    array([[ 800.,    0., 1000.],
+           [ 800.,  150., 1000.],
+           [ 800.,  300., 1000.]])
+    """
+    T0, T1 = _frame(start_pose), _frame(end_pose)
+    s = _path_parameter(s)
+    F = np.zeros((len(s), 4, 4))
+    F[:, :3, :3] = slerp(T0[:3, :3], T1[:3, :3], s)
+    F[:, :3, 3] = T0[:3, 3] + s[:, None] * (T1[:3, 3] - T0[:3, 3])
+    F[:, 3, 3] = 1.0
+    return F
+
+
+Circle = namedtuple("Circle", "centre radius normal angle")
+Circle.__doc__ = """The circle of a CIRC: centre (3,) mm, radius mm, unit normal (3,) oriented so
+that the motion start -> auxiliary -> end turns positively about it, and the angle (rad) swept
+from start to end (0 < angle < 2 pi)."""
+
+
+def circle_through(p0, p_aux, p1):
+    """The circle through three points (mm) and the arc from p0 through p_aux to p1.
+
+    The centre is where the perpendicular bisectors of p0-p_aux and p_aux-p1 meet in the
+    plane of the three points.  Points on one line have no circle: a ValueError says so.
+
+    >>> c = circle_through([100, 0, 0], [0, 100, 0], [-100, 0, 0])
+    >>> c.centre.round(9) + 0.0, c.radius, c.normal, float(np.degrees(c.angle))
+    (array([0., 0., 0.]), 100.0, array([0., 0., 1.]), 180.0)
+    """
+    p0, pa, p1 = (np.asarray(p, float).reshape(3) for p in (p0, p_aux, p1))
+    u, v = pa - p0, p1 - p0
+    n = np.cross(u, v)
+    nn = float(np.dot(n, n))
+    if nn <= 1e-12 * np.dot(u, u) * np.dot(v, v):       # sin(angle u, v) below 1e-6
+        raise ValueError(f"CIRC needs three points not on one line: start {p0.tolist()}, auxiliary "
+                         f"{pa.tolist()} and end {p1.tolist()} mm are (nearly) collinear or repeated")
+    # centre = p0 + (|u|^2 (v x n) + |v|^2 (n x u)) / (2 |n|^2)
+    centre = p0 + (np.dot(u, u) * np.cross(v, n) + np.dot(v, v) * np.cross(n, u)) / (2 * nn)
+    normal = n / np.sqrt(nn)
+    radius = float(np.linalg.norm(p0 - centre))
+
+    def angle_of(p):
+        a, b = p0 - centre, p - centre
+        return float(np.mod(np.arctan2(np.dot(np.cross(a, b), normal), np.dot(a, b)), 2 * np.pi))
+
+    # with n = u x v the auxiliary point comes before the end point going positively round n
+    return Circle(centre, radius, normal, angle_of(p1))
+
+
+def circ(start_pose, aux_pose, end_pose, s):
+    """Frames (N, 4, 4) in mm of a CIRC motion at path parameters s in [0, 1].
+
+    The flange origin moves on the arc of ``circle_through`` from the start through the
+    auxiliary point to the end, at an angle proportional to s; the orientation turns by
+    ``slerp`` from the start to the end orientation (the auxiliary point's orientation is
+    not used, as on the controller).
+
+    >>> F = circ([900, 0, 900, 0, 90, 0], [800, 100, 900, 0, 90, 0], [700, 0, 900, 0, 90, 0], [0.5])
+    >>> F[0, :3, 3].round(9) + 0.0
+    array([800., 100., 900.])
+    """
+    T0, Ta, T1 = _frame(start_pose), _frame(aux_pose), _frame(end_pose)
+    s = _path_parameter(s)
+    c = circle_through(T0[:3, 3], Ta[:3, 3], T1[:3, 3])
+    e1 = (T0[:3, 3] - c.centre) / c.radius
+    e2 = np.cross(c.normal, e1)
+    phi = s[:, None] * c.angle
+    F = np.zeros((len(s), 4, 4))
+    F[:, :3, :3] = slerp(T0[:3, :3], T1[:3, :3], s)
+    F[:, :3, 3] = c.centre + c.radius * (np.cos(phi) * e1 + np.sin(phi) * e2)
+    F[:, 3, 3] = 1.0
+    return F
+
+
+# ---------------------------------------------------------------------------------------------
+# Limit checks (Table 4.1) and the violation report
+
+Violation = namedtuple("Violation", "kind axis t_start t_end t_worst value limit message")
+Violation.__doc__ = """One stretch of a trajectory that breaks a limit or meets a singularity.
+
+kind: 'range', 'speed', 'acceleration', 'unreachable', 'wrist singularity', 'elbow singularity',
+'shoulder singularity' or 'jump'; axis: index 0..5 (A1..A6) or None for the whole arm;
+t_start, t_end (s): first and last sample of the stretch; t_worst (s) the sample where it is
+worst, with its value (deg, deg/s, deg/s^2, or mm for the shoulder) and the limit it is held
+against; message: one sentence for a student."""
+
+
+class PathError(ValueError):
+    """A path that cannot be followed as it stands: the message names time, axis, value, limit."""
+
+
+def _runs(mask):
+    """(start, end) index pairs, inclusive, of the runs of True in a 1-D boolean array."""
+    m = np.concatenate([[False], np.asarray(mask, bool), [False]])
+    d = np.diff(m.astype(np.int8))
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1))
+
+
+def _seconds(x):
+    return f"t = {x:.3f} s"
+
+
+def _sample(x):
+    return f"sample {int(x)}"
+
+
+def _report(kind, axis, t, excess, values, limits, describe, when=_seconds):
+    """Violations from a per-sample excess (> 0 where broken): one per run of samples.
+
+    ``describe(span, worst, value, limit)`` writes the message; span and worst are texts such
+    as "from t = 0.100 s to 0.200 s" and "t = 0.150 s" (or sample numbers, ``when=_sample``).
+    """
+    out = []
+    for a, b in _runs(excess > 0):
+        k = a + int(np.argmax(excess[a:b + 1]))
+        lim = float(np.broadcast_to(limits, np.shape(values))[k])
+        span = f"at {when(t[a])}" if a == b else f"from {when(t[a])} to {when(t[b])}"
+        out.append(Violation(kind, axis, float(t[a]), float(t[b]), float(t[k]), float(values[k]),
+                             lim, describe(span, when(t[k]), float(values[k]), lim)))
+    return out
+
+
+def check_limits(t, axes_deg, qd=None, qdd=None, speed="lab", amax=None, tol=1e-9, when=_seconds):
+    """Check sampled axes against Table 4.1: ranges, speeds and (ASSUMED) accelerations.
+
+    ``t`` (N,) in s and ``axes_deg`` (N, 6), or a ``Profile`` in place of ``axes_deg`` (then its
+    velocity and acceleration are used).  Without ``qd``/``qdd`` they are the numerical
+    derivatives of the samples.  ``speed`` is the speed column: 'lab' (light gripper, what
+    $VEL_AXIS refers to) or 'rated' (5 kg payload), or six speeds in deg/s.  ``amax`` defaults to
+    ``axis_amax(speed)``, i.e. speed / RAISE_TIME_S (an assumption: Table 4.1 has no
+    accelerations).  Returns a list of ``Violation``, one per stretch of samples past a limit,
+    sorted by time; an empty list means the trajectory is within every limit.
+
+    >>> t = np.linspace(0, 1, 101)
+    >>> p = cycloid(np.zeros(6), [0, 0, 0, 0, 140, 0], 1.0, t)       # A5 past +130 deg
+    >>> v = check_limits(t, p, speed=[192, 192, 310, 365, 644, 1128])
+    >>> [(x.kind, x.axis, x.limit) for x in v]
+    [('range', 4, 130.0)]
+    >>> print(v[0].message)
+    A5 is 140.000 deg, beyond its range limit +130 deg, from t = 0.780 s to t = 1.000 s (worst at t = 1.000 s)
+    """
+    from kr5lib import kuka
+    t = np.asarray(t, float)
+    if isinstance(axes_deg, Profile):
+        qd = axes_deg.qd if qd is None else qd
+        qdd = axes_deg.qdd if qdd is None else qdd
+        axes_deg = axes_deg.q
+    q = np.asarray(axes_deg, float)
+    if q.ndim != 2 or q.shape[1] != 6 or t.shape != (len(q),):
+        raise ValueError(f"check_limits needs t (N,) and axes (N, 6), got {t.shape} and {q.shape}")
+    if qd is None:
+        qd = np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q)
+    if qdd is None:
+        qdd = np.gradient(qd, t, axis=0) if len(t) > 1 else np.zeros_like(q)
+    if isinstance(speed, str):
+        vmax, column = axis_vmax(speed), f"Table 4.1, {speed} column"
+    else:
+        vmax, column = np.broadcast_to(np.asarray(speed, float), (6,)), "given"
+    amax = vmax / RAISE_TIME_S if amax is None else np.broadcast_to(np.asarray(amax, float), (6,))
+    out = []
+    for i, name in enumerate(kuka.AXES):
+        lo, hi = kuka.LIMITS[i]
+        x = q[:, i]
+        over = np.where(np.isnan(x), np.inf, np.maximum(x - hi, lo - x)) - tol
+        lim = np.where(x > hi, hi, lo)
+        out += _report("range", i, t, over, x, lim, lambda sp, k, v, L, n=name:
+                       f"{n} is {v:.3f} deg, beyond its range limit {L:+g} deg, {sp}"
+                       f" (worst at {k})", when)
+        v = qd[:, i]
+        out += _report("speed", i, t, np.abs(v) - vmax[i] * (1 + tol), v, vmax[i],
+                       lambda sp, k, val, L, n=name:
+                       f"{n} turns at {val:.1f} deg/s, faster than its {L:g} deg/s ({column}), "
+                       f"{sp} (worst at {k})")
+        acc = qdd[:, i]
+        out += _report("acceleration", i, t, np.abs(acc) - amax[i] * (1 + tol), acc, amax[i],
+                       lambda sp, k, val, L, n=name:
+                       f"{n} accelerates at {val:.0f} deg/s^2, more than the assumed {L:g} deg/s^2, "
+                       f"{sp} (worst at {k})")
+    return sorted(out, key=lambda x: (x.t_start, x.axis if x.axis is not None else -1))
+
+
+# ---------------------------------------------------------------------------------------------
+# Cartesian paths to axes, one branch all the way
+
+class PathAxes(namedtuple("PathAxes", "t axes status turn problems")):
+    """Axes along a Cartesian path: t (N,) s (or sample index), axes (N, 6) deg, status S (int,
+    one branch for the whole path), turn T (N,) ints, problems: list of ``Violation``."""
+
+    @property
+    def ok(self):
+        """True when nothing was found on the way."""
+        return not self.problems
+
+    def raise_for_problems(self):
+        """Raise ``PathError`` naming the first problem (time, axis, value, limit); else self."""
+        if self.problems:
+            more = f" (and {len(self.problems) - 1} more)" if len(self.problems) > 1 else ""
+            raise PathError(self.problems[0].message + more)
+        return self
+
+
+def path_axes(frames, start_axes_deg, t=None, wrist_tol_deg=1.0, elbow_tol_deg=1.0,
+              shoulder_tol_mm=10.0, jump_deg=15.0, speed="lab", amax=None):
+    """Turn a sampled Cartesian path into axes, keeping one solution branch (status and turn).
+
+    ``frames`` (N, 4, 4) in mm (from ``lin`` or ``circ``) or poses (N, 6); the robot stands at
+    ``start_axes_deg`` on the first frame.  All N poses go through ``kuka.inverse_batch`` at
+    once; the branch column k = S of the start axes is kept (the status does not change on
+    the way, as on the controller), A4 and A6 are unwrapped so that they move continuously
+    from their start values (they may leave (-180, 180], within +-350), and where A5 = 0 the
+    undefined A4 is taken from the last sample before it (``near``).
+
+    Nothing is jumped over.  ``problems`` lists, each with its times and values:
+    'unreachable' samples (the branch does not exist), 'wrist singularity' (|A5| below
+    ``wrist_tol_deg``), 'elbow singularity' (A3 within ``elbow_tol_deg`` of the stretched elbow
+    10.954 deg), 'shoulder singularity' (wrist centre within ``shoulder_tol_mm`` of the A1
+    axis), 'jump' (an axis moves more than ``jump_deg`` between two samples: a branch change
+    at a singularity), and the range, speed and acceleration limits of ``check_limits`` (speed
+    and acceleration only when the sample times ``t`` are given).
+
+    >>> from kr5lib import kuka
+    >>> start = np.array([0.0, -90, 90, 0, 45, 0])
+    >>> P0 = kuka.forward(start)
+    >>> path = path_axes(lin(P0, P0 + [0, 200, -100, 0, 0, 0], np.linspace(0, 1, 50)), start)
+    >>> path.ok, path.status, path.axes.shape
+    (True, 2, (50, 6))
+    """
+    from kr5lib import ik, kuka
+    F = np.asarray(frames, float)
+    if F.ndim == 2 and F.shape[1] == 6:
+        poses, F = F, kuka.pose_to_matrix(F)
+    elif F.ndim == 3 and F.shape[1:] == (4, 4):
+        poses = kuka.matrix_to_pose(F)
+    else:
+        raise ValueError(f"frames must be (N, 4, 4) or poses (N, 6), got shape {F.shape}")
+    n = len(F)
+    start = np.asarray(start_axes_deg, float).reshape(6)
+    timed = t is not None
+    t = np.arange(n, dtype=float) if t is None else np.asarray(t, float)
+    if t.shape != (n,):
+        raise ValueError(f"t must have one time per frame: {t.shape} for {n} frames")
+    T0 = kuka.forward_matrix(start)
+    dp = np.linalg.norm(T0[:3, 3] - F[0, :3, 3])
+    dR = np.linalg.norm(T0[:3, :3] - F[0, :3, :3])
+    if dp > 1e-3 or dR > 1e-6:
+        raise PathError(f"the path starts at {np.round(poses[0], 3).tolist()} but the start axes "
+                        f"{start.tolist()} put the flange at {np.round(kuka.forward(start), 3).tolist()}")
+    S, _ = kuka.status_turn(start)
+
+    sols = kuka.inverse_batch(poses, near=start)[:, S, :]          # (N, 6) in one call
+    sing = np.abs(sols[:, 4]) < 1e-7
+    if np.any(sing[1:]):
+        # A4 is free where A5 = 0: take it from the last regular sample before (or the start)
+        regular = np.concatenate([[True], ~sing])
+        idx = np.maximum.accumulate(np.where(regular, np.arange(n + 1), 0))[1:]
+        prev = np.vstack([start, sols])[idx]
+        k = np.flatnonzero(sing)
+        sols[k] = kuka.inverse_batch(poses[k], near=prev[k])[:, S, :]
+
+    axes = sols.copy()
+    missing = np.isnan(axes).any(axis=1)
+    if missing[0]:
+        raise PathError(f"the start pose has no solution with status S {S}")
+    for j in (3, 5):                                                 # A4, A6: continuous turns
+        x = axes[:, j]
+        filled = x[np.maximum.accumulate(np.where(~missing, np.arange(n), 0))]
+        un = np.unwrap(filled, period=360.0)
+        un += 360.0 * np.round((start[j] - un[0]) / 360.0)
+        axes[:, j] = np.where(missing, np.nan, un)
+
+    problems = []
+    names = kuka.AXES
+    w = _seconds if timed else _sample
+    problems += _report("unreachable", None, t, missing.astype(float), np.zeros(n), 0.0,
+                        lambda sp, k, v, L: f"the path leaves the reach of branch S {S} "
+                        f"{sp}: no axes exist for those poses", w)
+    a5 = np.abs(axes[:, 4])
+    problems += _report("wrist singularity", 4, t, np.where(missing, 0, wrist_tol_deg - a5),
+                        axes[:, 4], wrist_tol_deg, lambda sp, k, v, L:
+                        f"wrist singularity {sp}: A5 comes within {L:g} deg of 0 "
+                        f"(A5 = {v:.4f} deg at {k}), A4 and A6 turn fast there", w)
+    e3 = np.abs(axes[:, 2] - kuka.PHI_DEG)
+    problems += _report("elbow singularity", 2, t, np.where(missing, 0, elbow_tol_deg - e3),
+                        axes[:, 2], kuka.PHI_DEG, lambda sp, k, v, L:
+                        f"elbow singularity {sp}: A3 = {v:.4f} deg at {k} is "
+                        f"within {elbow_tol_deg:g} deg of the stretched elbow {L:.3f} deg", w)
+    wc = F[:, :3, 3] - 1000.0 * ik.B6 * F[:, :3, 0]              # flange x points out of the flange
+    rho = np.hypot(wc[:, 0], wc[:, 1])
+    problems += _report("shoulder singularity", 0, t, shoulder_tol_mm - rho, rho, shoulder_tol_mm,
+                        lambda sp, k, v, L: f"shoulder singularity {sp}: the wrist "
+                        f"centre passes {v:.2f} mm from the A1 axis ({k}), A1 is "
+                        f"undefined there", w)
+    steps = np.abs(np.diff(axes, axis=0))
+    for i in range(6):
+        problems += _report("jump", i, t[1:], np.nan_to_num(steps[:, i] - jump_deg), steps[:, i],
+                            jump_deg, lambda sp, k, v, L, nm=names[i]:
+                            f"{nm} jumps by {v:.2f} deg in one sample step ({sp}, more than "
+                            f"{L:g} deg per step): the branch changes at a singularity", w)
+    held = axes[np.maximum.accumulate(np.where(~missing, np.arange(n), 0))]   # no NaN
+    problems += [v for v in check_limits(t, held, qd=np.zeros((n, 6)), qdd=np.zeros((n, 6)),
+                                         when=w) if v.kind == "range"]
+    if timed:
+        problems += [v for v in check_limits(t, axes, speed=speed, amax=amax) if v.kind != "range"]
+    problems.sort(key=lambda v: v.t_start)
+    _, turn = kuka.status_turn(np.nan_to_num(axes))
+    return PathAxes(t, axes, int(S), np.asarray(turn), problems)
