@@ -213,3 +213,182 @@ def test_ptp_zero_move_holds_still():
     q = np.array([0.0, -90, 90, 0, 0, 0])
     p = tr.ptp_sync(q, q, np.linspace(0, 1, 5), vmax=VMAX, amax=AMAX)
     assert np.array_equal(p.q, np.tile(q, (5, 1))) and not np.any(p.qd)
+
+
+# ------------------------------------------------------------------ Cartesian geometry
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+from kr5lib import kuka  # noqa: E402
+
+
+def rot_angle(Ra, Rb):
+    """Angle (rad) of the rotation from Ra to Rb, batched (accurate for small angles too)."""
+    D = np.swapaxes(Ra, -1, -2) @ Rb
+    c = (np.trace(D, axis1=-2, axis2=-1) - 1) / 2
+    s = np.linalg.norm(D - np.swapaxes(D, -1, -2), axis=(-2, -1)) / (2 * np.sqrt(2))
+    return np.arctan2(s, c)
+
+
+def test_slerp_turns_uniformly_between_its_ends():
+    R0 = kuka.abc_to_matrix([10.0, 20, 30])
+    R1 = kuka.abc_to_matrix([-40.0, 60, 170])
+    s = np.linspace(0, 1, 101)
+    R = tr.slerp(R0, R1, s)
+    assert np.allclose(R[0], R0, atol=1e-12) and np.allclose(R[-1], R1, atol=1e-12)
+    steps = rot_angle(R[:-1], R[1:])
+    assert np.allclose(steps, rot_angle(R0, R1) / 100, atol=1e-9)
+    assert np.allclose(R @ np.swapaxes(R, -1, -2), np.eye(3), atol=1e-12)
+
+
+def test_circle_through_three_points_and_collinear_points_rejected():
+    c = tr.circle_through([500, 0, 800], [600, 100, 800], [700, 0, 800])
+    assert np.allclose(c.centre, [600, 0, 800]) and c.radius == pytest.approx(100)
+    assert c.angle == pytest.approx(np.pi)
+    with pytest.raises(ValueError, match="collinear"):
+        tr.circle_through([0, 0, 0], [1, 1, 1], [2, 2, 2])
+    with pytest.raises(ValueError, match="path parameter"):
+        tr.lin(kuka.forward(kuka.HOME), kuka.forward(kuka.HOME), [0.5, 1.5])
+
+
+ARM = st.tuples(st.floats(-60, 60), st.floats(-110, -50), st.floats(40, 110),
+                st.floats(-90, 90), st.floats(25, 100), st.floats(-90, 90))
+
+
+@settings(max_examples=25, deadline=None)
+@given(ARM, st.tuples(*[st.floats(-150, 150)] * 3), st.tuples(*[st.floats(-20, 20)] * 3))
+def test_lin_stays_on_its_line_within_a_micrometre(start, move_mm, turn_deg):
+    start = np.array(start)
+    P0 = kuka.forward(start)
+    P1 = P0 + np.r_[move_mm, turn_deg]
+    s = tr.trapezoid(0, 1, 1.0, np.linspace(0, 1, 400)).q
+    path = tr.path_axes(tr.lin(P0, P1, s), start)
+    ok = ~np.isnan(path.axes).any(axis=1)
+    F = kuka.forward_matrix(path.axes[ok])
+    p = F[:, :3, 3]
+    d = P1[:3] - P0[:3]
+    off_line = np.linalg.norm(np.cross(p - P0[:3], d), axis=1) / max(np.linalg.norm(d), 1e-12)
+    assert np.all(off_line < 1e-3)                                    # 1 um
+    target = tr.lin(P0, P1, s)[ok]
+    assert np.allclose(p, target[:, :3, 3], atol=1e-3)
+    assert np.all(rot_angle(F[:, :3, :3], target[:, :3, :3]) < 1e-8)
+    # one branch: the start status all the way, and the start axes are the first sample
+    S, _ = kuka.status_turn(path.axes[ok])
+    if not path.problems:
+        assert np.all(S == kuka.status_turn(start)[0])
+        assert np.allclose(path.axes[0], start, atol=1e-7)
+        assert np.max(np.abs(np.diff(path.axes, axis=0))) < 15.0           # the jump threshold
+
+
+def test_circ_stays_on_its_circle_within_a_micrometre_and_passes_the_auxiliary_point():
+    start = np.array([20.0, -80, 80, 30, 50, -20])
+    P0 = kuka.forward(start)
+    Pa = P0 + [-100, 150, 50, 0, 0, 0]
+    P1 = P0 + [-250, 100, 100, 20, -10, 30]
+    s = np.linspace(0, 1, 1001)
+    path = tr.path_axes(tr.circ(P0, Pa, P1, s), start)
+    assert path.ok, [v.message for v in path.problems]
+    c = tr.circle_through(P0[:3], Pa[:3], P1[:3])
+    p = kuka.forward(path.axes)[:, :3]
+    assert np.all(np.abs(np.linalg.norm(p - c.centre, axis=1) - c.radius) < 1e-3)
+    assert np.all(np.abs((p - c.centre) @ c.normal) < 1e-3)
+    assert np.allclose(p[-1], P1[:3], atol=1e-6)
+    # the auxiliary point lies on the swept arc
+    assert np.min(np.linalg.norm(p - Pa[:3], axis=1)) < c.radius * c.angle / 1000
+    R = kuka.forward_matrix(path.axes)[:, :3, :3]
+    steps = rot_angle(R[:-1], R[1:])
+    assert np.max(steps) < 1.01 * rot_angle(R[0], R[-1]) / 1000 + 1e-12   # orientation continuous
+    S, T = kuka.status_turn(path.axes)
+    assert np.all(S == kuka.status_turn(start)[0])
+
+
+def test_path_through_the_wrist_singularity_is_reported_not_jumped_over():
+    start = np.array([0.0, -90, 90, 0, 30, 0])
+    end = np.array([0.0, -90, 90, 0, -30, 0])
+    s = np.linspace(0, 1, 201)
+    t = np.linspace(0, 2.0, 201)
+    path = tr.path_axes(tr.lin(kuka.forward(start), kuka.forward(end), s), start, t=t)
+    kinds = {v.kind for v in path.problems}
+    assert "wrist singularity" in kinds and "jump" in kinds
+    wrist = [v for v in path.problems if v.kind == "wrist singularity"][0]
+    assert wrist.axis == 4 and wrist.t_start < 1.0 < wrist.t_end
+    assert abs(wrist.value) < 0.1
+    with pytest.raises(tr.PathError, match="singularity"):
+        path.raise_for_problems()
+
+
+def test_path_out_of_reach_is_reported_where_it_leaves_the_reach():
+    start = np.array([0.0, -90, 90, 0, 45, 0])
+    P0 = kuka.forward(start)
+    s = np.linspace(0, 1, 201)
+    F = tr.lin(P0, P0 + [900, 0, 0, 0, 0, 0], s)
+    path = tr.path_axes(F, start)
+    out = [v for v in path.problems if v.kind == "unreachable"]
+    assert len(out) == 1 and out[0].t_end == 200
+    exists = ~np.isnan(kuka.inverse_batch(kuka.matrix_to_pose(F))[:, 2]).any(axis=1)
+    assert out[0].t_start == np.argmin(exists)
+    assert np.all(np.isnan(path.axes[int(out[0].t_start):]))
+
+
+def test_path_must_start_where_the_robot_is():
+    start = np.array([0.0, -90, 90, 0, 45, 0])
+    P0 = kuka.forward(start)
+    with pytest.raises(tr.PathError, match="start"):
+        tr.path_axes(tr.lin(P0 + [5, 0, 0, 0, 0, 0], P0, [0, 1]), start)
+
+
+def test_a4_is_unwrapped_past_180_within_its_range():
+    start = np.array([0.0, -90, 90, 170, 45, 0])
+    end = np.array([0.0, -90, 90, 200, 45, 0])
+    P = kuka.forward(np.linspace(start, end, 61))          # a path that turns A4 through 180
+    path = tr.path_axes(P, start)
+    assert path.ok, [v.message for v in path.problems]
+    assert np.allclose(path.axes[:, 3], np.linspace(170, 200, 61), atol=1e-6)
+
+
+# ------------------------------------------------------------------ limit checks
+
+def test_range_violation_found_exactly_where_it_is():
+    t = np.linspace(0, 2, 2001)
+    q0 = np.array([0.0, -90, 90, 0, 0, 0])
+    q1 = np.array([0.0, 80, 90, 0, 0, 0])                   # A2 past +65 deg
+    p = tr.cycloid(q0, q1, 2.0, t)
+    found = tr.check_limits(t, p, speed=[1e6] * 6, amax=[1e9] * 6)
+    assert [(v.kind, v.axis) for v in found] == [("range", 1)]
+    v = found[0]
+    beyond = t[p.q[:, 1] > 65.0]
+    assert (v.t_start, v.t_end) == (beyond[0], beyond[-1])
+    assert v.value == pytest.approx(80.0) and v.limit == 65.0 and "A2" in v.message
+
+
+def test_speed_and_acceleration_violations_found_where_they_are_and_not_elsewhere():
+    t = np.linspace(0, 1, 1001)
+    q0 = np.array([0.0, -90, 90, 0, 0, 0])
+    q1 = np.array([0.0, -90, 90, 0, 0, 120])               # A6: cycloid peak 240 deg/s
+    p = tr.cycloid(q0, q1, 1.0, t)
+    vmax = np.array([192, 192, 310, 365, 644, 200.0])
+    amax = np.array([1e9, 1e9, 1e9, 1e9, 1e9, 600.0])       # cycloid peak 2 pi 120 = 754
+    found = tr.check_limits(t, p, speed=vmax, amax=amax)
+    speed = [v for v in found if v.kind == "speed"]
+    acc = [v for v in found if v.kind == "acceleration"]
+    assert {v.axis for v in found} == {5}
+    fast = t[np.abs(p.qd[:, 5]) > 200.0]
+    assert len(speed) == 1 and (speed[0].t_start, speed[0].t_end) == (fast[0], fast[-1])
+    assert speed[0].t_worst == pytest.approx(0.5) and speed[0].value == pytest.approx(240.0)
+    assert len(acc) == 2                                    # speeding up and braking
+    assert all(abs(v.value) == pytest.approx(2 * np.pi * 120) for v in acc)
+    hard = t[np.abs(p.qdd[:, 5]) > 600.0]
+    assert acc[0].t_start == hard[0] and acc[1].t_end == hard[-1]
+    assert acc[0].t_end < 0.5 < acc[1].t_start
+    safe = tr.check_limits(t, tr.cycloid(q0, q1, 2.0, t[:1001] * 2), speed="lab")
+    assert safe == []
+
+
+def test_rated_speed_column_is_stricter():
+    t = np.linspace(0, 1, 501)
+    q0 = np.zeros(6)
+    q1 = np.array([85.0, 0, 0, 0, 0, 0])                   # cycloid peak 170 deg/s on A1
+    p = tr.cycloid(q0, q1, 1.0, t)
+    assert not [v for v in tr.check_limits(t, p, speed="lab") if v.kind == "speed"]
+    rated = [v for v in tr.check_limits(t, p, speed="rated") if v.kind == "speed"]
+    assert len(rated) == 1 and rated[0].limit == 154.0 and "rated" in rated[0].message
