@@ -1,0 +1,206 @@
+"""Closed-form inverse kinematics on DH angles (radians): the 2R arm and the KR 5 arc.
+
+* :func:`two_r` is the planar 2R arm of seed 4.1.1, eq. 4.3-4.4, both elbow branches.
+* :func:`wrist_centre` is eq. 4.8; :func:`kr5_arc` is the wrist-partitioned 6R solution of
+  seed 2.4 and 4.2.4 (eq. 4.9-4.11): two shoulder solutions (theta1 and theta1 + pi), two
+  elbow solutions each (eq. 4.3-4.4 with the forearm offset), two wrist flips each, eight
+  branches in all.
+
+Lengths in metres, angles in radians, the DH chain :data:`kr5lib.dh.KR5_ARC`. The
+controller's view of the same solutions (degrees, A1..A6 signs, S and T) is
+:mod:`kr5lib.kuka`.
+
+>>> import numpy as np
+>>> np.degrees(two_r(1.0, 1.0, 1.0, 1.0)).round(6)
+array([[ 90., -90.],
+       [  0.,  90.]])
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .dh import KR5_ARC
+from .fastmath import sincos
+
+__all__ = [
+    "KinematicsError", "Unreachable", "two_r", "wrist_centre", "kr5_arc",
+    "ARM_L1", "ARM_L2", "ELBOW_OFFSET", "B6",
+]
+
+
+class KinematicsError(ValueError):
+    """A kinematics question with no answer; the message says why."""
+
+
+class Unreachable(KinematicsError):
+    """The point or pose lies outside what the arm can reach."""
+
+
+# eq. 4.3 needs |cos| <= 1; rounding puts a stretched arm a few 1e-16 past it.
+_REACH_TOL = 1e-9
+
+
+def two_r(x, y, l1, l2, *, out_of_reach: str = "raise"):
+    """Both solutions of the planar 2R arm, eq. 4.3-4.4.
+
+    Returns ``(..., 2, 2)``: ``[..., k, :] = (theta1, theta2)`` for branch k; branch 0 has
+    theta2 <= 0 (eq. 4.3 with the minus sign), branch 1 theta2 >= 0. On the boundary of the
+    reachable annulus ``|l1 - l2| <= r <= l1 + l2`` the two coincide.
+
+    A point outside the annulus raises :class:`Unreachable` naming the point, its distance
+    and the annulus (``out_of_reach="nan"`` instead returns NaN for such points, for plots).
+
+    >>> th = two_r(0.5, 0.5, 0.6, 0.5)
+    >>> x = 0.6 * np.cos(th[:, 0]) + 0.5 * np.cos(th[:, 0] + th[:, 1])   # eq. 4.1
+    >>> np.allclose(x, 0.5)
+    True
+    """
+    x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+    l1, l2 = float(l1), float(l2)
+    c2 = (x * x + y * y - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)          # eq. 4.3, the cosine
+    bad = ~(np.abs(c2) <= 1.0 + _REACH_TOL)
+    if out_of_reach == "raise" and np.any(bad):
+        i = np.flatnonzero(bad.ravel())[0]
+        px, py = x.ravel()[i], y.ravel()[i]
+        r = float(np.hypot(px, py))
+        raise Unreachable(
+            f"the point ({px:g}, {py:g}) is {r:g} from the first joint; a 2R arm with links "
+            f"{l1:g} and {l2:g} reaches only {abs(l1 - l2):g} <= r <= {l1 + l2:g}")
+    if out_of_reach not in ("raise", "nan"):
+        raise ValueError(f"out_of_reach must be 'raise' or 'nan', not {out_of_reach!r}")
+    t2 = np.arccos(np.clip(c2, -1.0, 1.0))
+    t2 = np.stack([-t2, t2], axis=-1)                                    # the +- of eq. 4.3
+    xe, ye = x[..., None], y[..., None]
+    t1 = np.arctan2(ye, xe) - np.arctan2(l2 * np.sin(t2), l1 + l2 * np.cos(t2))   # eq. 4.4
+    out = np.stack([t1, t2], axis=-1)
+    out[bad] = np.nan
+    return out
+
+
+#: the KR 5 arc's arm as a 2R arm: upper arm a2, and the forearm from the elbow to the wrist
+#: centre, a3 = 0.12 m across and b4 = 0.62 m along it.
+ARM_L1 = KR5_ARC.a[1]
+ARM_L2 = float(np.hypot(KR5_ARC.a[2], KR5_ARC.b[3]))
+#: the angle of that forearm line against the forearm axis, atan(0.12 / 0.62) = 10.954 deg
+ELBOW_OFFSET = float(np.arctan2(KR5_ARC.a[2], KR5_ARC.b[3]))
+#: wrist centre to flange, b6 of Table 2.1 (eq. 4.8)
+B6 = KR5_ARC.b[5]
+_A1, _B1 = KR5_ARC.a[0], KR5_ARC.b[0]
+_SINGULAR = 1e-12
+
+
+def wrist_centre(T06):
+    """The wrist centre P_W = P - b6 R [0 0 1]^T of eq. 4.8, ``(..., 3)`` in metres."""
+    T06 = np.asarray(T06, dtype=float)
+    return T06[..., :3, 3] - B6 * T06[..., :3, 2]
+
+
+def kr5_arc(T06, near=None):
+    """All eight closed-form branches of the KR 5 arc's inverse kinematics (DH angles, rad).
+
+    ``T06`` is frame 6 of :data:`kr5lib.dh.KR5_ARC` in the base frame, ``(..., 4, 4)`` in
+    metres. Returns ``(..., 8, 6)``. Branch ``k`` has its bits as the controller's status
+    S: bit 0 the shoulder (0: theta1 = atan2(yw, xw), eq. 4.9; 1: theta1 + pi, the overhead
+    area), bit 1 the elbow (1 where the KUKA angle A3 is at least the stretched-elbow angle
+    90 deg + theta3 >= 10.954 deg), bit 2 the wrist (1 where theta5 < 0). A branch that does
+    not exist (wrist centre out of reach) is NaN.
+
+    On a singularity the branches stay valid: with the wrist centre on the first axis theta1
+    is taken from ``near`` (DH angles ``(..., 6)``, default 0); with theta5 = 0 only
+    theta4 + theta6 is defined and theta4 is taken from ``near``; at the stretched elbow the
+    two elbow branches coincide.
+
+    >>> T = KR5_ARC.forward(np.radians([10, 80, 5, 20, 30, 40]))
+    >>> sols = kr5_arc(T)
+    >>> bool(np.any(np.all(np.isclose(sols, np.radians([10, 80, 5, 20, 30, 40])), axis=-1)))
+    True
+    """
+    T06 = np.asarray(T06, dtype=float)
+    shape = T06.shape[:-2]
+    flat = T06.reshape(-1, 4, 4)
+    n = flat.shape[0]
+    if near is None:
+        near1 = near4 = 0.0
+    else:
+        near = np.broadcast_to(np.asarray(near, dtype=float), shape + (6,)).reshape(n, 6)
+        near1, near4 = near[:, 0], near[:, 3]
+    th = branches(flat[:, :3, 3].T, flat[:, :3, 0].T, flat[:, :3, 2].T, near1, near4)
+    return np.ascontiguousarray(th.transpose(2, 1, 0)).reshape(shape + (8, 6))
+
+
+def branches(p, x6, z6, near1=0.0, near4=0.0):
+    """The eight branches of :func:`kr5_arc` for N poses given as rows of 1-D arrays.
+
+    ``p``, ``x6``, ``z6`` are ``(3, N)``: the origin and the x and z axes of frame 6 (the
+    columns of T_0^6 that the solution needs). Returns ``(6, 8, N)``: joint, branch, pose.
+    Keeping the pose index last lets every step below run over long contiguous arrays.
+    """
+    xw, yw, zw = np.asarray(p, dtype=float) - B6 * np.asarray(z6, dtype=float)   # eq. 4.8
+    rho = np.sqrt(xw * xw + yw * yw)
+    on_axis = rho <= _SINGULAR
+
+    # shoulder (eq. 4.9 and theta1 + pi): the wrist centre at signed distance r in the arm plane
+    if on_axis.any():
+        base = np.where(on_axis, near1, np.arctan2(yw, xw))
+        safe = np.where(on_axis, 1.0, rho)
+        cb = np.where(on_axis, np.cos(near1), xw / safe)
+        sb = np.where(on_axis, np.sin(near1), yw / safe)
+    else:
+        base, cb, sb = np.arctan2(yw, xw), xw / rho, yw / rho
+    t1 = np.stack([base, np.where(base > 0, base - np.pi, base + np.pi)])            # (2 s, N)
+    c1, s1 = np.stack([cb, -cb]), np.stack([sb, -sb])
+    r = np.stack([rho, -rho])
+
+    # elbow: the 2R arm of eq. 4.3-4.4 from the shoulder joint to the wrist centre
+    dr, dz = r - _A1, zw - _B1
+    c = (dr * dr + dz * dz - ARM_L1 ** 2 - ARM_L2 ** 2) / (2 * ARM_L1 * ARM_L2)
+    reach = np.abs(c) <= 1.0 + _REACH_TOL
+    # out of reach: NaN from here on, through every angle that depends on it
+    c = np.where(reach, np.clip(c, -1.0, 1.0), np.nan)
+    g = np.arccos(c)                                                                 # (2 s, N)
+    sg, cg = np.sqrt(1.0 - c * c), c
+    q2 = np.stack([g, -g])                                                           # (2 e, 2 s, N)
+    q1 = np.arctan2(dz, dr) - np.arctan2(ARM_L2 * np.stack([sg, -sg]), ARM_L1 + ARM_L2 * cg)
+    t2 = q1
+    t3 = ELBOW_OFFSET - q2 - np.pi / 2
+
+    # wrist: M = R_3^6 = (R_0^3)^T R (eq. 4.10) = Rz(t4) Ry(-t5) Rz(t6) (eq. 4.11).
+    # R_0^3 = Rz(t1) Rx(90) Rz(t2 - t3) Rx(90), so the columns of M need only these sums.
+    psi = t2 - t3
+    sp, cp = sincos(psi)                                                             # (2 e, 2 s, N)
+
+    def column(v):
+        p_ = c1 * v[0] + s1 * v[1]
+        return cp * p_ + sp * v[2], s1 * v[0] - c1 * v[1], sp * p_ - cp * v[2]
+
+    z_ = np.asarray(z6, dtype=float)
+    x_ = np.asarray(x6, dtype=float)
+    # frame 6's y axis is z6 x x6; M's first column uses x6, its third z6
+    m00, m10, m20 = column(x_)
+    m02, m12, m22 = column(z_)
+    m10 = np.broadcast_to(m10, m00.shape)
+    # the wrist branch with theta5 >= 0; its flip is (t4 + pi, -t5, t6 + pi)
+    s5 = np.sqrt(m02 * m02 + m12 * m12)
+    t5 = np.arctan2(s5, m22)
+    singular = s5 <= _SINGULAR                  # (NaN, out of reach, is neither)
+    if singular.any():
+        t4 = np.where(singular, near4, np.arctan2(-m12, -m02))
+        safe5 = np.where(singular, 1.0, s5)
+        c4 = np.where(singular, np.cos(near4), -m02 / safe5)
+        s4 = np.where(singular, np.sin(near4), -m12 / safe5)
+    else:
+        t4, c4, s4 = np.arctan2(-m12, -m02), -m02 / s5, -m12 / s5
+    # theta6 from what is left once theta4 and theta5 are undone: Ry(t5) Rz(-t4) M = Rz(t6).
+    # This keeps the whole rotation exact near theta5 = 0, where theta4 is ill-conditioned.
+    t6 = np.arctan2(-s4 * m00 + c4 * m10, m22 * (c4 * m00 + s4 * m10) + s5 * m20)
+
+    # (joint, wrist, elbow, shoulder, N): branch index = shoulder + 2 elbow + 4 wrist
+    th = np.empty((6, 2, 2, 2) + xw.shape)
+    th[0] = np.where(reach, t1, np.nan)
+    th[1] = t2
+    th[2] = t3
+    th[3, 0], th[4, 0], th[5, 0] = t4, t5, t6
+    th[3, 1] = np.where(t4 > 0, t4 - np.pi, t4 + np.pi)
+    th[4, 1] = -t5
+    th[5, 1] = np.where(t6 > 0, t6 - np.pi, t6 + np.pi)
+    return th.reshape((6, 8) + xw.shape)

@@ -1,0 +1,431 @@
+"""The controller's boundary: axis angles, poses, status and turn as the KUKA KR C shows them.
+
+This is the one place where the DH model of the course (:data:`kr5lib.dh.KR5_ARC`, radians,
+metres) and the controller (degrees, millimetres, A/B/C, S/T) meet:
+
+* axis angles A1..A6 in degrees with the controller's signs, seed Table 4.2:
+  A1 = -t1, A2 = -t2, A3 = 90 + t3, A4 = -t4, A5 = t5, A6 = -t6 (t in degrees);
+* a pose is X, Y, Z in mm and A, B, C in degrees of the FLANGE frame in $ROBROOT, its x axis
+  out of the flange; R = Rz(A) Ry(B) Rx(C) (seed eq. 4.7). At the gimbal lock B = +-90 deg
+  only A - C (B = +90) or A + C (B = -90) is defined: this module then reports C = 0 and puts
+  the whole angle in A, and every function here round-trips through that convention;
+* status S and turn T as the controller defines them (see :func:`status_turn`);
+* the axis ranges and speeds of seed Table 4.1.
+
+>>> forward(HOME).round(6) + 0.0
+array([ 915.,    0., 1120.,    0.,    0.,    0.])
+>>> status_turn(HOME)
+(2, 2)
+"""
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from . import ik
+from .dh import KR5_ARC
+from .fastmath import sincos
+from .ik import KinematicsError, Unreachable
+
+__all__ = [
+    "LIMITS", "VMAX", "VMAX_RATED", "HOME", "PHI_DEG", "AXES",
+    "forward", "forward_matrix", "inverse", "inverse_batch", "status_turn", "closest",
+    "axes_to_dh", "dh_to_axes", "abc_to_matrix", "matrix_to_abc", "pose_to_matrix", "matrix_to_pose",
+    "check_axes", "limit_violations", "format_status", "format_turn",
+    "KinematicsError", "Unreachable", "AxisLimitError",
+]
+
+AXES = ("A1", "A2", "A3", "A4", "A5", "A6")
+#: axis ranges of Table 4.1, deg: ``LIMITS[i] = (lowest, highest)``
+LIMITS = np.array([[-155.0, 155.0], [-180.0, 65.0], [-15.0, 158.0],
+                   [-350.0, 350.0], [-130.0, 130.0], [-350.0, 350.0]])
+#: the maximum axis speeds of the lab's robot (light gripper), Table 4.1, deg/s. The
+#: controller's $VEL_AXIS percentages refer to these: the seed's program divides by 1 % of them.
+VMAX = np.array([192.0, 192.0, 310.0, 365.0, 644.0, 1128.0])
+#: the maximum axis speeds with the rated 5 kg payload, Table 4.1, deg/s
+VMAX_RATED = np.array([154.0, 154.0, 228.0, 343.0, 384.0, 721.0])
+#: KUKA's usual home position {A1 0, A2 -90, A3 90, A4 0, A5 0, A6 0}
+HOME = np.array([0.0, -90.0, 90.0, 0.0, 0.0, 0.0])
+#: the A3 angle of the stretched elbow (wrist centre in line with A2 and A3): atan(120/620)
+PHI_DEG = float(np.degrees(ik.ELBOW_OFFSET))
+
+_SIGN = np.array([-1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+_OFFSET = np.array([0.0, 0.0, 90.0, 0.0, 0.0, 0.0])
+#: the flange frame in DH frame 6 (a constant rotation: flange x = z6, y = -y6, z = x6)
+FLANGE_IN_6 = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
+_LIMIT_TOL = 1e-9        # deg: what rounding may put an axis past its limit
+_GIMBAL = 1e-10          # cos B below which B counts as +-90 deg
+
+
+class AxisLimitError(KinematicsError):
+    """An axis angle outside its range of Table 4.1."""
+
+
+def _wrap180(deg):
+    """Angles in degrees into (-180, 180]."""
+    return 180.0 - np.mod(180.0 - deg, 360.0)
+
+
+def axes_to_dh(axes_deg):
+    """Controller axis angles (deg) to the DH joint angles of ``KR5_ARC`` (rad), Table 4.2."""
+    return np.radians((np.asarray(axes_deg, dtype=float) - _OFFSET) * _SIGN)
+
+
+def dh_to_axes(theta_rad):
+    """DH joint angles (rad) to controller axis angles (deg), Table 4.2."""
+    return np.degrees(np.asarray(theta_rad, dtype=float)) * _SIGN + _OFFSET
+
+
+def abc_to_matrix(abc_deg):
+    """R = Rz(A) Ry(B) Rx(C), seed eq. 4.7; ``(..., 3)`` deg -> ``(..., 3, 3)``."""
+    a, b, c = np.moveaxis(np.radians(np.asarray(abc_deg, dtype=float)), -1, 0)
+    ca, sa, cb, sb, cc, sc = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(c), np.sin(c)
+    R = np.empty(np.shape(a) + (3, 3))
+    R[..., 0, 0] = ca * cb
+    R[..., 0, 1] = ca * sb * sc - sa * cc
+    R[..., 0, 2] = ca * sb * cc + sa * sc
+    R[..., 1, 0] = sa * cb
+    R[..., 1, 1] = sa * sb * sc + ca * cc
+    R[..., 1, 2] = sa * sb * cc - ca * sc
+    R[..., 2, 0] = -sb
+    R[..., 2, 1] = cb * sc
+    R[..., 2, 2] = cb * cc
+    return R
+
+
+def matrix_to_abc(R):
+    """A, B, C (deg) of a rotation matrix ``(..., 3, 3)``, the inverse of :func:`abc_to_matrix`.
+
+    B is in [-90, 90], A and C in (-180, 180]. At the gimbal lock (cos B < 1e-10) C is 0 and
+    A carries A - C (B = +90) or A + C (B = -90). C is computed from what is left once A and B
+    are undone, so the angles rebuild the matrix to rounding even next to the lock.
+
+    >>> matrix_to_abc(abc_to_matrix([30.0, 90.0, 10.0])).round(9) + 0.0
+    array([20., 90.,  0.])
+    """
+    R = np.asarray(R, dtype=float)
+    return np.stack(_abc(*(R[..., i, j] for i in range(3) for j in range(3))), axis=-1)
+
+
+def _abc(r00, r01, r02, r10, r11, r12, r20, r21, r22):
+    """A, B, C in degrees from the nine entries of R (arrays of one shape)."""
+    cb = np.sqrt(r00 * r00 + r10 * r10)
+    lock = cb < _GIMBAL
+    ya = np.where(lock, -r01, r10)
+    xa = np.where(lock, r11, r00)
+    a = np.arctan2(ya, xa)
+    b = np.arctan2(-r20, cb)
+    ha = np.where(lock, np.sqrt(ya * ya + xa * xa), cb)
+    hb = np.sqrt(r20 * r20 + cb * cb)
+    ca, sa, cbb, sb = xa / ha, ya / ha, cb / hb, -r20 / hb
+    # Ry(-B) Rz(-A) R = Rx(C)
+    q21 = sb * (ca * r01 + sa * r11) + cbb * r21
+    q22 = sb * (ca * r02 + sa * r12) + cbb * r22
+    c = np.arctan2(q21, q22)
+    d = 180.0 / np.pi
+    # atan2 gives [-180, 180]; -180 is reported as +180
+    a, c = a * d, c * d
+    # + 0.0 turns -0.0 into 0.0, which reads better in a table
+    return np.where(a <= -180.0, a + 360.0, a) + 0.0, b * d + 0.0, np.where(c <= -180.0, c + 360.0, c) + 0.0
+
+
+def pose_to_matrix(pose):
+    """X, Y, Z (mm), A, B, C (deg) ``(..., 6)`` -> homogeneous ``(..., 4, 4)`` with mm."""
+    pose = np.asarray(pose, dtype=float)
+    T = np.zeros(pose.shape[:-1] + (4, 4))
+    T[..., :3, :3] = abc_to_matrix(pose[..., 3:6])
+    T[..., :3, 3] = pose[..., :3]
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def matrix_to_pose(T):
+    """Homogeneous ``(..., 4, 4)`` with mm -> X, Y, Z (mm), A, B, C (deg) ``(..., 6)``."""
+    T = np.asarray(T, dtype=float)
+    return np.concatenate([T[..., :3, 3], matrix_to_abc(T[..., :3, :3])], axis=-1)
+
+
+_A1, _B1, _A2, _A3, _B4, _B6 = (KR5_ARC.a[0], KR5_ARC.b[0], KR5_ARC.a[1], KR5_ARC.a[2],
+                                KR5_ARC.b[3], KR5_ARC.b[5])
+
+
+def _rows(a, n):
+    """The last axis of ``a`` (..., n) as n contiguous 1-D arrays over the flattened rest."""
+    a = np.asarray(a, dtype=float)
+    if a.shape[-1:] != (n,):
+        raise ValueError(f"expected {n} values in the last dimension, got shape {a.shape}")
+    return np.ascontiguousarray(a.reshape(-1, n).T)
+
+
+def _flange(axes_deg):
+    """The flange frame as rows: (R as 3 column triples x, y, z; position in mm), flattened.
+
+    The product of the six DH transforms of eq. 2.1 for ``KR5_ARC`` followed by
+    ``FLANGE_IN_6``, multiplied out by hand: R_0^3 = Rz(t1) Rx(90) Rz(t2 - t3) Rx(90),
+    R_3^6 of eq. 4.11, the wrist centre in the arm plane, then b6 along z6 (eq. 4.8).
+    """
+    th = axes_to_dh(_rows(axes_deg, 6).T).T
+    t2 = th[1]
+    ang = np.stack([th[0], t2 - th[2], th[3], th[4], th[5], t2])
+    sn, cs = sincos(ang)
+    c1, cp, c4, c5, c6, c2 = cs
+    s1, sp, s4, s5, s6, s2 = sn
+    # R_3^6, eq. 4.11 (its entry (2, 2) reads -s4 c5 s6 + c4 c6; the seed prints c6 for s6)
+    c5c6, c5s6 = c5 * c6, c5 * s6
+    w = ((c4 * c5c6 - s4 * s6, s4 * c5c6 + c4 * s6, s5 * c6),       # column x6
+         (-c4 * c5s6 - s4 * c6, -s4 * c5s6 + c4 * c6, -s5 * s6),   # column y6
+         (-c4 * s5, -s4 * s5, c5))                                 # column z6
+    # R_0^3 columns: x3 = (c1 cp, s1 cp, sp), y3 = (s1, -c1, 0), z3 = (c1 sp, s1 sp, -cp)
+    c1cp, s1cp, c1sp, s1sp = c1 * cp, s1 * cp, c1 * sp, s1 * sp
+
+    def col(v):
+        return (c1cp * v[0] + s1 * v[1] + c1sp * v[2],
+                s1cp * v[0] - c1 * v[1] + s1sp * v[2],
+                sp * v[0] - cp * v[2])
+
+    x6, y6, z6 = col(w[0]), col(w[1]), col(w[2])
+    # wrist centre: the arm plane at angle t1, distance r from the A1 axis, height zw
+    r = _A1 + _A2 * c2 + _A3 * cp + _B4 * sp
+    zw = _B1 + _A2 * s2 + _A3 * sp - _B4 * cp
+    pos = (1000.0 * (r * c1 + _B6 * z6[0]), 1000.0 * (r * s1 + _B6 * z6[1]), 1000.0 * (zw + _B6 * z6[2]))
+    # flange axes (FLANGE_IN_6): x = z6, y = -y6, z = x6
+    return (z6, tuple(-v for v in y6), x6), pos
+
+
+def forward_matrix(axes_deg):
+    """The flange frame in $ROBROOT, ``(..., 4, 4)`` with translation in mm.
+
+    The tests hold it against the DH chain ``KR5_ARC.frames`` and against pinocchio.
+    """
+    axes_deg = np.asarray(axes_deg, dtype=float)
+    (x, y, z), pos = _flange(axes_deg)
+    T = np.zeros((4, 4, x[0].size))
+    for k in range(3):
+        T[k, 0], T[k, 1], T[k, 2], T[k, 3] = x[k], y[k], z[k], pos[k]
+    T[3, 3] = 1.0
+    return T.transpose(2, 0, 1).reshape(axes_deg.shape[:-1] + (4, 4))
+
+
+def forward(axes_deg):
+    """The flange pose X, Y, Z (mm), A, B, C (deg) for axis angles ``(..., 6)`` (deg).
+
+    >>> forward([0, 0, 0, 0, 0, 0]).round(6)[:3] + 0.0
+    array([1515.,    0.,  520.])
+    """
+    axes_deg = np.asarray(axes_deg, dtype=float)
+    (x, y, z), pos = _flange(axes_deg)
+    out = np.empty((6, x[0].size))
+    out[0], out[1], out[2] = pos
+    out[3], out[4], out[5] = _abc(x[0], y[0], z[0], x[1], y[1], z[1], x[2], y[2], z[2])
+    return out.T.reshape(axes_deg.shape[:-1] + (6,))
+
+
+def _as_dh_frame6(pose):
+    """Pose(s) in mm/deg -> frame 6 of the DH chain in metres: R_0^6 = R FLANGE_IN_6^T."""
+    T = pose_to_matrix(pose)
+    T06 = np.empty_like(T)
+    T06[..., :3, 0] = T[..., :3, 2]          # x6 = z of the flange
+    T06[..., :3, 1] = -T[..., :3, 1]         # y6 = -y
+    T06[..., :3, 2] = T[..., :3, 0]          # z6 = x, out of the flange
+    T06[..., :3, 3] = T[..., :3, 3] / 1000.0
+    T06[..., 3, :] = (0.0, 0.0, 0.0, 1.0)
+    return T06
+
+
+def inverse_batch(poses, near=None):
+    """The 8 closed-form branches for each pose: ``(N, 6)`` -> ``(N, 8, 6)`` axis angles, deg.
+
+    Branch ``k`` is the one whose status S is ``k`` (bit 0 overhead, bit 1 elbow, bit 2
+    wrist; see :func:`status_turn`), except exactly on a singularity where two branches
+    coincide. A branch that does not exist (the wrist centre out of reach) is a row of NaN.
+    Angles are in (-180, 180] and not checked against the limits: this is the fast path
+    for paths and plots. ``near`` (axes ``(6,)`` or ``(N, 6)``) supplies A1 when the wrist
+    centre is on the A1 axis and A4 when A5 = 0, where those are not defined by the pose.
+    """
+    poses = np.asarray(poses, dtype=float)
+    x, y, z, a, b, c = _rows(poses, 6)
+    (sa, sb, sc), (ca, cb, cc) = sincos(np.radians(np.stack([a, b, c])))
+    # the flange's x (out of the flange) is z6 and its z is x6 (FLANGE_IN_6)
+    xf = np.stack([ca * cb, sa * cb, -sb])
+    zf = np.stack([ca * sb * cc + sa * sc, sa * sb * cc - ca * sc, cb * cc])
+    if near is None:
+        near1 = near4 = 0.0
+    else:
+        nd = axes_to_dh(np.broadcast_to(np.asarray(near, dtype=float), poses.shape)).reshape(-1, 6)
+        near1, near4 = nd[:, 0], nd[:, 3]
+    th = ik.branches(np.stack([x, y, z]) / 1000.0, zf, xf, near1, near4)    # (6, 8, N)
+    axes = th * (_SIGN * (180.0 / np.pi))[:, None, None] + _OFFSET[:, None, None]
+    # A1, A4, A5, A6 come out in [-180, 180]; A2 and A3 may be a turn away
+    axes[1:3] = np.where(axes[1:3] > 180.0, axes[1:3] - 360.0, axes[1:3])
+    axes = np.where(axes <= -180.0, axes + 360.0, axes)
+    return np.ascontiguousarray(axes.transpose(2, 1, 0)).reshape(poses.shape[:-1] + (8, 6))
+
+
+def status_turn(axes_deg):
+    """Status S and turn T of axis angles (deg) as the controller defines them.
+
+    S bit 0: 1 in the overhead area, where the wrist centre has negative x in the A1 frame;
+    bit 1: 1 when A3 >= phi = atan(120/620) = 10.954 deg (the stretched elbow);
+    bit 2: 1 when -180 <= A5 < 0 deg (0 when 0 <= A5 < 180).
+    T bit n: 1 when axis A(n+1) < 0 deg. Returns plain ints for one set of axes, int arrays
+    for a batch.
+
+    >>> status_turn([0, -90, 90, 0, -30, -10])
+    (6, 34)
+    """
+    ax = np.asarray(axes_deg, dtype=float)
+    th = axes_to_dh(ax)
+    psi = th[..., 1] - th[..., 2]
+    r = _A1 + _A2 * np.cos(th[..., 1]) + _A3 * np.cos(psi) + _B4 * np.sin(psi)
+    s = ((r < 0).astype(int)
+         + 2 * (ax[..., 2] >= PHI_DEG).astype(int)
+         + 4 * (np.mod(ax[..., 4], 360.0) >= 180.0).astype(int))
+    t = ((ax < 0).astype(int) << np.arange(6)).sum(axis=-1)
+    if ax.ndim == 1:
+        return int(s), int(t)
+    return s, t
+
+
+def format_status(s):
+    """S as KRL writes it in binary: ``'B010'``."""
+    return f"'B{int(s):03b}'"
+
+
+def format_turn(t):
+    """T as KRL writes it in binary: ``'B000010'``."""
+    return f"'B{int(t):06b}'"
+
+
+def limit_violations(axes_deg):
+    """``[(axis_index, value, lo, hi), ...]`` for the axes of ``(6,)`` outside Table 4.1."""
+    ax = np.asarray(axes_deg, dtype=float).reshape(6)
+    out = []
+    for i, (v, (lo, hi)) in enumerate(zip(ax, LIMITS)):
+        if not (lo - _LIMIT_TOL <= v <= hi + _LIMIT_TOL):
+            out.append((i, float(v), float(lo), float(hi)))
+    return out
+
+
+def _limit_message(i, v, lo, hi):
+    if not np.isfinite(v):
+        return f"{AXES[i]} = {v} is not a number"
+    side = f"{hi:+g}" if v > hi else f"{lo:+g}"
+    return f"{AXES[i]} = {v:.3f} deg is beyond its limit {side} deg (range {lo:+g} .. {hi:+g} deg)"
+
+
+def check_axes(axes_deg):
+    """Return the axes ``(6,)`` if all are within Table 4.1, else raise :class:`AxisLimitError`.
+
+    >>> check_axes([0, 70, 90, 0, 0, 0])
+    Traceback (most recent call last):
+    ...
+    kr5lib.kuka.AxisLimitError: A2 = 70.000 deg is beyond its limit +65 deg (range -180 .. +65 deg)
+    """
+    ax = np.asarray(axes_deg, dtype=float).reshape(6)
+    bad = limit_violations(ax)
+    if bad:
+        raise AxisLimitError("; ".join(_limit_message(*b) for b in bad))
+    return ax
+
+
+_LIMIT_LIST = LIMITS.tolist()
+
+
+def _within_limits(rows):
+    """Every representative of the rows ``(k, 6)`` (+-360 deg per axis) within the limits.
+
+    Returns ``(m, 6)`` ordered by row, duplicates removed (branches coincide on a
+    singularity); values within rounding of a limit are put on it. Plain Python: there
+    are at most 8 rows, and numpy's per-call cost would dominate.
+    """
+    out, seen = [], set()
+    for row in np.asarray(rows, dtype=float).reshape(-1, 6).tolist():
+        choices = []
+        for v, (lo, hi) in zip(row, _LIMIT_LIST):
+            vals = [min(max(x, lo), hi) for x in (v - 360.0, v, v + 360.0)
+                    if lo - _LIMIT_TOL <= x <= hi + _LIMIT_TOL]
+            if not vals:
+                break
+            choices.append(vals)
+        else:
+            for cand in itertools.product(*choices):
+                key = tuple(round(x, 7) for x in cand)
+                if key not in seen:
+                    seen.add(key)
+                    out.append(cand)
+    return np.array(out, dtype=float).reshape(-1, 6)
+
+
+def closest(solutions, current):
+    """The solution with the least deviation from ``current`` (the seed's 2.4 rule).
+
+    Deviation is measured as the time of a synchronised PTP move at full speed,
+    max_i |q_i - current_i| / VMAX_i, with the sum of squared differences breaking ties.
+    """
+    sols = np.asarray(solutions, dtype=float).reshape(-1, 6)
+    if len(sols) == 0:
+        raise KinematicsError("there is no solution to choose from")
+    d = sols - np.asarray(current, dtype=float).reshape(6)
+    key = np.round(np.max(np.abs(d) / VMAX, axis=1), 12) + 1e-15 * np.sum(d * d, axis=1)
+    return sols[int(np.argmin(key))]
+
+
+def inverse(pose, status=None, turn=None, near=None):
+    """Every axes solution within the limits for one pose X, Y, Z (mm), A, B, C (deg).
+
+    Returns ``(k, 6)`` in degrees: for each existing branch (:func:`inverse_batch`) every
+    combination of the angles that differ by 360 deg (A4 and A6 have +-350 deg ranges) that
+    stays within Table 4.1. ``k`` may be 0 when the pose is within reach but every solution
+    breaks a limit. A pose beyond the arm's reach raises :class:`Unreachable`.
+
+    With ``status`` and/or ``turn`` only the solutions with that S and T are kept; then
+    exactly one is returned as ``(1, 6)`` - the one the controller takes - or a
+    :class:`KinematicsError` says why there is none. (On a singularity, where a pose has
+    several such solutions, the one closest to ``near``, default HOME, is taken.)
+    """
+    pose = np.asarray(pose, dtype=float).reshape(6)
+    if not np.all(np.isfinite(pose)):
+        raise KinematicsError(f"the pose {pose.tolist()} has a value that is not a finite number")
+    branches = inverse_batch(pose[None], near=near)[0]
+    exists = ~np.isnan(branches).any(axis=1)
+    if not exists.any():
+        pw = ik.wrist_centre(_as_dh_frame6(pose)) * 1000.0
+        raise Unreachable(
+            f"pose X {pose[0]:.3f} Y {pose[1]:.3f} Z {pose[2]:.3f} A {pose[3]:.3f} B {pose[4]:.3f} "
+            f"C {pose[5]:.3f} is out of reach: its wrist centre ({pw[0]:.1f}, {pw[1]:.1f}, {pw[2]:.1f}) mm "
+            f"is beyond the arm's reach of {1000 * (ik.ARM_L1 + ik.ARM_L2):.1f} mm from the A2 axis")
+    sols = _within_limits(branches[exists])
+    if status is None and turn is None:
+        return sols
+    return _select(pose, branches[exists], sols, status, turn, near)
+
+
+def _select(pose, branches, sols, status, turn, near):
+    want = f"S {status}" if turn is None else (f"T {turn}" if status is None else f"S {status}, T {turn}")
+    if len(sols):
+        s, t = status_turn(sols)
+        keep = np.ones(len(sols), bool)
+        if status is not None:
+            keep &= s == int(status)
+        if turn is not None:
+            keep &= t == int(turn)
+        if keep.sum() == 1 or (keep.any() and turn is not None and status is not None):
+            return closest(sols[keep], HOME if near is None else near)[None]
+        if keep.any():
+            return sols[keep]
+    # say why: which branch has the status, and what stops it
+    s_all, t_all = status_turn(branches)
+    reasons = []
+    for row, s_b, t_b in zip(branches, np.atleast_1d(s_all), np.atleast_1d(t_all)):
+        if status is not None and s_b != int(status):
+            continue
+        bad = limit_violations(row) if len(_within_limits(row)) == 0 else []
+        if bad:
+            reasons.append("its axes would be " + "; ".join(_limit_message(*b) for b in bad))
+    avail = sorted({(int(a), int(b)) for a, b in zip(*map(np.atleast_1d, status_turn(sols)))}) if len(sols) else []
+    have = ", ".join(f"S {a} T {b}" for a, b in avail) or "none"
+    why = f" ({'; '.join(reasons)})" if reasons else ""
+    raise KinematicsError(
+        f"pose X {pose[0]:.3f} Y {pose[1]:.3f} Z {pose[2]:.3f} A {pose[3]:.3f} B {pose[4]:.3f} C {pose[5]:.3f} "
+        f"has no solution with {want} within the axis limits{why}; the solutions within limits have: {have}")
