@@ -392,3 +392,34 @@ def test_rated_speed_column_is_stricter():
     assert not [v for v in tr.check_limits(t, p, speed="lab") if v.kind == "speed"]
     rated = [v for v in tr.check_limits(t, p, speed="rated") if v.kind == "speed"]
     assert len(rated) == 1 and rated[0].limit == 154.0 and "rated" in rated[0].message
+
+
+# ------------------------------------------------------------------ plots
+
+def test_plots_label_every_axis_with_its_unit_and_shade_limits_and_violations():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from kr5lib import plots
+
+    t = np.linspace(0, 3, 301)
+    fig = plots.compare_profiles(t, {n: tr.PROFILES[n](60, 120, 3.0, t) for n in tr.PROFILES},
+                                 limits={"qd": 35.0})
+    labels = [a.get_ylabel() for a in fig.axes]
+    assert labels == ["position (deg)", "velocity (deg/s)", "acceleration (deg/s$^2$)",
+                      "jerk (deg/s$^3$)"]
+    assert all(a.get_xlabel() == "time (s)" for a in fig.axes)
+    assert len(fig.axes[0].get_lines()) == len(tr.PROFILES)
+    lo, hi = fig.axes[1].get_ylim()
+    assert lo < -35 and hi > 35                      # both limits of the band are in view
+    plt.close(fig)
+
+    t = np.linspace(0, 1, 201)
+    p = tr.cycloid(kuka.HOME, [0, 80, 90, 0, 0, 0], 1.0, t)
+    found = tr.check_limits(t, p)
+    fig = plots.plot_axes(t, p, "q", ranges=kuka.LIMITS, violations=found)
+    assert [a.get_title() for a in fig.axes] == list(kuka.AXES)
+    assert all(a.get_ylabel() == "angle (deg)" for a in fig.axes)
+    shaded = [len(a.patches) for a in fig.axes]      # 2 bands each, + 1 violation span on A2
+    assert shaded == [2, 3, 2, 2, 2, 2]
+    plt.close(fig)
