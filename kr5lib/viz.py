@@ -1,0 +1,781 @@
+"""3D views of the KR 5 arc in meshcat, live in JupyterLab and intact in a static export.
+
+A `View` is a recorded meshcat scene: every call (the robot at some axes, a
+frame, a trace, an animation) becomes a meshcat command, kept in the view.
+Displaying the view (the last expression of a cell, or `view.show()`) writes
+the whole scene into the notebook as HTML that draws itself with meshcat's
+own viewer script, with no server behind it: it looks the same in a running
+JupyterLab, in a saved notebook and in its HTML export (nbconvert). After it
+is shown, further calls on the view are pushed to the page while the kernel
+runs (sliders of `jog` use this), and `view.show()` again writes a fresh
+snapshot for the export.
+
+meshcat's viewer script is about 0.85 MB. It goes into the page once per
+kernel session (with the first view shown); later views carry only their
+scene (the robot's meshes are about 0.2 MB). `View.html(standalone=True)` and
+`View.save(path)` write a complete page with the script, for a browser or a
+file. A live meshcat server is optional (`View.serve()`, a separate browser
+tab): it is a child process that dies with its kernel, even when the kernel is
+killed outright (Linux PR_SET_PDEATHSIG, and a watchdog on the parent pid).
+
+API (lengths in mm and angles in deg at this boundary, like kr5lib.kuka):
+
+    view = View(height=420)                 # an empty scene: floor grid, lights, a camera
+    view.robot(axes_deg, name="kr5", color=None, opacity=1.0, offset_mm=(0, 0, 0), limits=True)
+    view.set_axes(axes_deg, name="kr5")     # move a robot (pushed live if shown); joints out of
+                                            # Table 4.1 limits glow red
+    view.frames(T_mm, labels, name="frames", scale_mm=100)   # labelled triads, T (k, 4, 4) in mm
+    view.target(pose_mm, name="target")     # a target frame: X,Y,Z,A,B,C or a 4x4 (mm)
+    view.trace(points_mm, name="trace")     # a polyline, e.g. the TCP path (N, 3)
+    view.points(points_mm, colors=None, name="points", size_mm=12)   # workspace points
+    view.animate(times_s, axes_deg, name="kr5", trace=True)          # play controls in the panel
+    view.camera(position_mm, target_mm)     # where the camera looks from and at
+    view.show() / view.html(standalone=False) / view.save("view.html") / view.size_bytes()
+    show(axes_deg)                          # one robot, shown
+    solutions(axes_deg_list)                # several robots side by side (the 8 IK branches)
+    jog(axes_deg)                           # six sliders A1..A6 moving a shown view
+    simulate(moves, start_deg)              # animate a program of PTP/LIN/CIRC moves
+
+Example:
+    >>> from kr5lib import viz
+    >>> view = viz.View().robot([0, -90, 90, 0, 0, 0])
+    >>> view.size_bytes() < 400_000          # the scene without the viewer script
+    True
+"""
+from __future__ import annotations
+
+import base64
+import contextlib
+import hashlib
+import html as html_lib
+import json
+import os
+import secrets
+from pathlib import Path
+
+import numpy as np
+import umsgpack
+
+from kr5lib import model
+
+__all__ = ["View", "show", "solutions", "jog", "simulate", "viewer_script", "HOME_DEG"]
+
+HOME_DEG = np.array([0.0, -90.0, 90.0, 0.0, 0.0, 0.0])
+_ROOT = "/meshcat"
+_VIEWER_JS = Path(__import__("meshcat").__file__).resolve().parent / "viewer" / "dist" / "main.min.js"
+_SCRIPT_SENT = False   # has this kernel already put the viewer script into the page?
+
+
+def viewer_script():
+    """meshcat's viewer (main.min.js) wrapped so that it always defines window.MeshCat.
+
+    The bundle is UMD: on a page with an AMD loader (require.js, which some
+    notebook exports include) it would register a module instead of the global;
+    the wrapper hides define/module/exports from it.
+    """
+    src = _VIEWER_JS.read_text(encoding="utf-8")
+    if "</script" in src.lower():
+        raise RuntimeError(f"{_VIEWER_JS}: contains '</script' and cannot be inlined")
+    return "(function(define, module, exports){\n" + src + "\n}).call(window);"
+
+
+_BUILTIN = ("Background", "Cameras", "Grid", "Axes", "Lights")
+
+
+def _abs(path):
+    """meshcat's path of a scene object: ours live under /meshcat, its own elements at the top."""
+    head = path.strip("/").split("/")[0]
+    return path if head in _BUILTIN else _ROOT + path
+
+
+def _uuid(*parts):
+    """A deterministic uuid-shaped id from names, so that equal scenes give equal bytes."""
+    h = hashlib.sha1("/".join(map(str, parts)).encode()).hexdigest()
+    return f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}"
+
+
+def _rgb_int(color):
+    if isinstance(color, int):
+        return color
+    r, g, b = (int(round(255 * float(c))) for c in color[:3])
+    return (r << 16) | (g << 8) | b
+
+
+def _f32(array):
+    """A numpy array as meshcat's typed-array msgpack extension (column-major, float32)."""
+    a = np.asarray(array, dtype=np.float32)
+    return {"itemSize": a.shape[0], "type": "Float32Array",
+            "array": umsgpack.Ext(0x17, a.tobytes("F")), "normalized": False}
+
+
+def _object(path, geometry, material, kind="Mesh", matrix=None, extra=None):
+    g = dict(geometry, uuid=_uuid(path, "g"))
+    m = dict(material, uuid=_uuid(path, "m"))
+    obj = {"uuid": _uuid(path, "o"), "type": kind, "geometry": g["uuid"], "material": m["uuid"],
+           "matrix": list(np.eye(4).flatten() if matrix is None else np.asarray(matrix, float).T.flatten())}
+    data = {"metadata": {"version": 4.5, "type": "Object"}, "geometries": [g], "materials": [m],
+            "object": obj}
+    if extra:
+        for k, v in extra.items():
+            data.setdefault(k, []).extend(v)
+    return data
+
+
+def _phong(color, opacity=1.0, **kw):
+    return dict({"type": "MeshPhongMaterial", "color": _rgb_int(color), "reflectivity": 0.5,
+                 "side": 2, "transparent": bool(opacity < 1), "opacity": float(opacity),
+                 "shininess": 40, "vertexColors": 0}, **kw)
+
+
+def _matrix_m(T_mm):
+    T = np.array(T_mm, dtype=float)
+    T[..., :3, 3] /= 1000.0
+    return T
+
+
+def _pose_matrix_mm(pose_mm):
+    """X,Y,Z (mm), A,B,C (deg) -> 4x4 with R = Rz(A) Ry(B) Rx(C) (seed eq. 4.7), or a 4x4 as it is."""
+    p = np.asarray(pose_mm, dtype=float)
+    if p.shape == (4, 4):
+        return p
+    if p.shape != (6,):
+        raise ValueError(f"a pose is X,Y,Z,A,B,C (6 numbers) or a 4x4 matrix, got shape {p.shape}")
+    a, b, c = np.deg2rad(p[3:])
+    T = np.eye(4)
+    T[:3, :3] = model._rot_z(a) @ model._rot_y(b) @ model._rot_x(c)
+    T[:3, 3] = p[:3]
+    return T
+
+
+class View:
+    """A meshcat scene of the robot that can be shown live and survives a static export."""
+
+    def __init__(self, height=420, grid=True, background=((250, 250, 252), (196, 202, 214))):
+        self.height = int(height)
+        self.id = "kr5v-" + secrets.token_hex(5)
+        self._cmds = {}          # key -> packed meshcat command, in scene order
+        self._robots = {}        # name -> offset matrix (m)
+        self._sinks = []         # live receivers: the page channel, a meshcat server
+        self._shown = False
+        self._batch = None
+        top, bottom = background     # 0..255 per channel; meshcat's viewer wants 0..1
+        self._set_property("/Background", "top_color", [c / 255.0 for c in top])
+        self._set_property("/Background", "bottom_color", [c / 255.0 for c in bottom])
+        # meshcat's own grid is 20 m wide; a 4 m floor at 0.2 m spacing suits a 1.4 m robot.
+        self._set_property("/Grid", "visible", False)
+        if grid:
+            self.floor()
+        self._set_property("/Axes", "visible", False)
+        self.camera()
+
+    # --- the command record ---------------------------------------------------------------
+    def _put(self, key, cmd):
+        packed = umsgpack.packb(cmd)
+        if key[0] == "d":
+            self._cmds.pop(key, None)      # a delete goes after what it deletes
+        self._cmds[key] = packed
+        if self._batch is not None:
+            self._batch.append((cmd, packed))
+        else:
+            for sink in list(self._sinks):
+                sink([(cmd, packed)])
+
+    @contextlib.contextmanager
+    def _batched(self):
+        """Send the commands of one update to live receivers as one message."""
+        outer = self._batch is not None
+        if not outer:
+            self._batch = []
+        try:
+            yield
+        finally:
+            if not outer:
+                batch, self._batch = self._batch, None
+                if batch:
+                    for sink in list(self._sinks):
+                        sink(batch)
+
+    def _set_object(self, path, obj):
+        self._put(("o", path), {"type": "set_object", "path": _abs(path), "object": obj})
+
+    def _set_transform(self, path, T_m):
+        T = np.asarray(T_m, dtype=float)
+        self._put(("t", path), {"type": "set_transform", "path": _abs(path),
+                                "matrix": [float(x) for x in T.T.flatten()]})
+
+    def _set_property(self, path, key, value):
+        self._put(("p", path, key), {"type": "set_property", "path": _abs(path),
+                                     "property": key, "value": value})
+
+    def delete(self, path):
+        """Remove everything under a path of the scene, e.g. view.delete("/trace")."""
+        path = "/" + path.strip("/")
+        for key in [k for k in self._cmds if k[1] == path or k[1].startswith(path + "/")]:
+            del self._cmds[key]
+        self._put(("d", path), {"type": "delete", "path": _abs(path)})
+        return self
+
+    def floor(self, size_mm=4000.0, step_mm=200.0, name="floor"):
+        """A square grid on the floor (z = 0), size_mm wide, lines every step_mm."""
+        h, n = size_mm / 2000.0, int(round(size_mm / step_mm))
+        ticks = np.linspace(-h, h, n + 1)
+        seg = []
+        for v in ticks:
+            seg += [[-h, v, 0], [h, v, 0], [v, -h, 0], [v, h, 0]]
+        P = np.array(seg, dtype=float)
+        geometry = {"type": "BufferGeometry", "data": {"attributes": {"position": _f32(P.T)}}}
+        material = {"type": "LineBasicMaterial", "color": 0x9aa0aa, "linewidth": 1, "vertexColors": 0}
+        self._set_object("/" + name, _object(name, geometry, material, kind="LineSegments"))
+        return self
+
+    # --- camera -------------------------------------------------------------------------------
+    def camera(self, position_mm=(2100, -1800, 1350), target_mm=(450, 0, 550)):
+        """Look from position_mm at target_mm (base frame, mm); the mouse orbits about the target.
+
+        Example:
+            >>> View().camera((3000, 0, 1000), (0, 0, 600)).id.startswith("kr5v-")
+            True
+        """
+        p = np.asarray(position_mm, float) / 1000.0
+        self._camera_target = [float(v) for v in np.asarray(target_mm, float) / 1000.0]
+        # The camera lives in meshcat's y-up frame: world (x, y, z) is (x, z, -y) there.
+        self._set_property("/Cameras/default/rotated/<object>", "position",
+                           [float(p[0]), float(p[2]), float(-p[1])])
+        return self
+
+    # --- the robot ----------------------------------------------------------------------------
+    def robot(self, axes_deg=HOME_DEG, name="kr5", color=None, opacity=1.0, offset_mm=(0, 0, 0),
+              limits=True):
+        """Add the KR 5 arc at axes_deg (A1..A6, controller signs); returns the view.
+
+        color (r, g, b in 0..1) paints every link (e.g. for one of several
+        solutions), opacity < 1 makes a ghost, offset_mm moves its base.
+        With limits=True a joint outside Table 4.1 shows a red ring.
+
+        Example:
+            >>> View().robot([0, -90, 90, 0, 0, 0], name="home")._robots["home"].shape
+            (4, 4)
+        """
+        name = name.strip("/")
+        offset = np.eye(4)
+        offset[:3, 3] = np.asarray(offset_mm, float) / 1000.0
+        self._robots[name] = offset
+        for link in model.LINK_NAMES:
+            rgba = model.link_color(link) if color is None or link == "mounting_flange" else color
+            geometry = {"type": "_meshfile_geometry", "format": "stl",
+                        "data": umsgpack.Ext(0x12, _stl(link))}
+            self._set_object(f"/{name}/{link}", _object(f"{name}/{link}", geometry,
+                                                        _phong(rgba, opacity)))
+        if limits:
+            for i in range(6):
+                ring = {"type": "CylinderGeometry", "radiusTop": 0.115, "radiusBottom": 0.115,
+                        "height": 0.05, "radialSegments": 32}
+                # meshcat cylinders stand along y; the joint axis is the link frame's z.
+                R = np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1.0]])
+                self._set_object(f"/{name}/{model.LINK_NAMES[i + 1]}/limit",
+                                 _object(f"{name}/A{i + 1}/limit", ring,
+                                         _phong((0.9, 0.05, 0.05), 0.55), matrix=R))
+        self.set_axes(axes_deg, name)
+        return self
+
+    def set_axes(self, axes_deg, name="kr5"):
+        """Move robot `name` to axes_deg (deg); shown views follow while the kernel runs.
+
+        Example:
+            >>> v = View().robot()
+            >>> v.set_axes([10, -80, 100, 0, 30, 0]) is v
+            True
+        """
+        name = name.strip("/")
+        if name not in self._robots:
+            raise KeyError(f"no robot named {name!r} in this view (robots: {', '.join(self._robots) or 'none'})")
+        axes = np.asarray(axes_deg, dtype=float)
+        if axes.shape != (6,):
+            raise ValueError(f"set_axes takes the 6 axes A1..A6 in deg, got shape {axes.shape}")
+        frames = self._robots[name] @ model.link_frames(axes)
+        lo, hi = model.LIMITS_DEG.T
+        bad = (axes < lo) | (axes > hi)
+        with self._batched():
+            for k, link in enumerate(model.LINK_NAMES):
+                self._set_transform(f"/{name}/{link}", frames[k])
+            for i in range(6):
+                ring = f"/{name}/{model.LINK_NAMES[i + 1]}/limit"
+                if ("o", ring) in self._cmds:
+                    self._set_property(ring, "visible", bool(bad[i]))
+        return self
+
+    # --- frames, targets, traces, points ------------------------------------------------------
+    def frames(self, T_mm, labels=None, name="frames", scale_mm=100.0):
+        """Labelled triads (x red, y green, z blue) at the frames T_mm (k, 4, 4), mm.
+
+        Example:
+            >>> View().frames([np.eye(4)], ["0"]).size_bytes() > 0
+            True
+        """
+        T = np.asarray(T_mm, dtype=float).reshape(-1, 4, 4)
+        labels = [str(i) for i in range(len(T))] if labels is None else [str(s) for s in labels]
+        if len(labels) != len(T):
+            raise ValueError(f"{len(T)} frames but {len(labels)} labels")
+        for T_i, label in zip(T, labels):
+            self._triad(f"/{name.strip('/')}/{_safe(label)}", T_i, label, scale_mm)
+        return self
+
+    def _triad(self, path, T_mm, label, scale_mm):
+        s = scale_mm / 1000.0
+        r = max(s * 0.035, 0.002)
+        self._set_transform(path, _matrix_m(T_mm))
+        cyl = {"type": "CylinderGeometry", "radiusTop": r, "radiusBottom": r, "height": s,
+               "radialSegments": 12}
+        # A y-standing cylinder of height s moved to lie along x, y or z from the origin.
+        placements = {
+            "x": ((0.9, 0.1, 0.1), [[0, 1, 0, s / 2], [-1, 0, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]),
+            "y": ((0.1, 0.75, 0.1), [[1, 0, 0, 0], [0, 1, 0, s / 2], [0, 0, 1, 0], [0, 0, 0, 1]]),
+            "z": ((0.1, 0.2, 0.95), [[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, s / 2], [0, 0, 0, 1]]),
+        }
+        for axis, (rgb, M) in placements.items():
+            self._set_object(f"{path}/{axis}", _object(f"{path}/{axis}", cyl, _phong(rgb), matrix=M))
+        if label:
+            self._label(f"{path}/label", label, (s * 0.15, s * 0.15, s * 0.15), 0.4 * s + 0.03)
+
+    def _label(self, path, text, at_m, size_m):
+        tex = {"uuid": _uuid(path, "tex"), "type": "_text", "text": str(text), "font_size": 96,
+               "font_face": "sans-serif"}
+        mat = {"type": "SpriteMaterial", "map": tex["uuid"], "transparent": True, "depthTest": False,
+               "color": 0xffffff}
+        M = np.diag([size_m, size_m, size_m, 1.0])
+        M[:3, 3] = at_m
+        obj = _object(path, {"type": "PlaneGeometry", "width": 1, "height": 1}, mat, kind="Sprite",
+                      matrix=M, extra={"textures": [tex]})
+        obj["object"].pop("geometry")
+        obj["geometries"] = []
+        self._set_object(path, obj)
+
+    def target(self, pose_mm, name="target", scale_mm=150.0, label=None):
+        """A target frame: X,Y,Z,A,B,C (mm, deg; R = Rz(A) Ry(B) Rx(C), eq. 4.7) or a 4x4 in mm.
+
+        Example:
+            >>> View().target([800, 0, 1000, 0, 90, 0]).size_bytes() > 0
+            True
+        """
+        T = _pose_matrix_mm(pose_mm)
+        self._triad("/" + name.strip("/"), T, name if label is None else label, scale_mm)
+        return self
+
+    def trace(self, points_mm, name="trace", color=(0.1, 0.35, 0.9)):
+        """A polyline through points_mm (N, 3), e.g. the TCP path of a motion.
+
+        Example:
+            >>> View().trace([[0, 0, 0], [100, 0, 0], [100, 100, 0]]).size_bytes() > 0
+            True
+        """
+        P = np.asarray(points_mm, dtype=float).reshape(-1, 3)
+        if len(P) < 2 or not np.all(np.isfinite(P)):
+            raise ValueError(f"a trace needs at least 2 finite points, got {len(P)} ({np.sum(~np.isfinite(P))} not finite)")
+        geometry = {"type": "BufferGeometry", "data": {"attributes": {"position": _f32(P.T / 1000.0)}}}
+        material = {"type": "LineBasicMaterial", "color": _rgb_int(color), "linewidth": 2,
+                    "vertexColors": 0}
+        self._set_object("/" + name.strip("/"), _object(name, geometry, material, kind="Line"))
+        return self
+
+    def points(self, points_mm, colors=None, name="points", size_mm=12.0):
+        """Points (N, 3) in mm, coloured per point (N, 3 in 0..1) or all blue; e.g. the workspace.
+
+        Example:
+            >>> View().points(np.zeros((5, 3))).size_bytes() > 0
+            True
+        """
+        P = np.asarray(points_mm, dtype=float).reshape(-1, 3)
+        C = (np.tile([0.15, 0.35, 0.85], (len(P), 1)) if colors is None
+             else np.broadcast_to(np.asarray(colors, float), P.shape))
+        geometry = {"type": "BufferGeometry",
+                    "data": {"attributes": {"position": _f32(P.T / 1000.0), "color": _f32(C.T)}}}
+        material = {"type": "PointsMaterial", "color": 0xffffff, "size": size_mm / 1000.0,
+                    "vertexColors": 2}
+        self._set_object("/" + name.strip("/"), _object(name, geometry, material, kind="Points"))
+        return self
+
+    # --- animation ----------------------------------------------------------------------------
+    def animate(self, times_s, axes_deg, name="kr5", trace=True, play=True, loop=False, fps=25.0):
+        """Animate robot `name` along sampled axes (N, 6) in deg at times_s (N,); play controls
+        appear under "Animations" in the viewer's panel (Open Controls).
+
+        Samples are thinned to at most fps per second of motion; a joint out of
+        its Table 4.1 range shows its red ring while it is out. With trace=True
+        the flange path is drawn.
+
+        Example:
+            >>> t = np.linspace(0, 1, 11)
+            >>> q = HOME_DEG + np.outer(t, [30, 0, 0, 0, 0, 0])
+            >>> View().robot().animate(t, q).size_bytes() > 0
+            True
+        """
+        t = np.asarray(times_s, dtype=float).reshape(-1)
+        q = np.asarray(axes_deg, dtype=float).reshape(-1, 6)
+        if len(t) != len(q) or len(t) < 2:
+            raise ValueError(f"animate needs as many times as axes rows (>= 2), got {len(t)} and {len(q)}")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(t))):
+            row = int(np.argmax(~np.isfinite(q).all(1) | ~np.isfinite(t)))
+            raise ValueError(f"animate: sample {row} is not finite (t={t[row]}, axes={q[row]})")
+        if np.any(np.diff(t) < 0):
+            raise ValueError("animate: times_s must not decrease")
+        keep = _thin(t, fps)
+        t, q = t[keep] - t[0], q[keep]
+        if name.strip("/") not in self._robots:
+            self.robot(q[0], name=name)
+        name = name.strip("/")
+        frames = self._robots[name] @ model.link_frames(q)          # (N, 8, 4, 4)
+        clips = []
+        for k, link in enumerate(model.LINK_NAMES):
+            pos = frames[:, k, :3, 3]
+            quat = _quaternions(frames[:, k, :3, :3])
+            clips.append({"path": f"{_ROOT}/{name}/{link}", "clip": {"fps": 1, "name": "default", "tracks": [
+                {"name": ".position", "type": "vector3",
+                 "keys": [{"time": float(ti), "value": [float(v) for v in p]} for ti, p in zip(t, pos)]},
+                {"name": ".quaternion", "type": "quaternion",
+                 "keys": [{"time": float(ti), "value": [float(v) for v in qq]} for ti, qq in zip(t, quat)]},
+            ]}})
+        lo, hi = model.LIMITS_DEG.T
+        bad = (q < lo) | (q > hi)
+        for i in range(6):
+            if ("o", f"/{name}/{model.LINK_NAMES[i + 1]}/limit") in self._cmds and bad[:, i].any():
+                clips.append({"path": f"{_ROOT}/{name}/{model.LINK_NAMES[i + 1]}/limit", "clip": {
+                    "fps": 1, "name": "default", "tracks": [{"name": ".visible", "type": "bool", "keys": [
+                        {"time": float(ti), "value": bool(b)} for ti, b in zip(t, bad[:, i])]}]}})
+        self._put(("a",), {"type": "set_animation", "path": "", "animations": clips,
+                           "options": {"play": bool(play), "repetitions": 1000000 if loop else 1}})
+        if trace:
+            self.trace(frames[:, 7, :3, 3] * 1000.0, name=f"{name}_trace")
+        return self
+
+    # --- output -------------------------------------------------------------------------------
+    def _commands_js(self, packed_list):
+        items = ",".join('"' + base64.b64encode(p).decode("ascii") + '"' for p in packed_list)
+        return f"[{items}]"
+
+    def html(self, standalone=False, script=None):
+        """The view as HTML. standalone=True: a complete page with the viewer script (for a
+        file or a browser). Otherwise a fragment for a notebook output that includes the
+        script only if `script` is True (default: the first view shown in this kernel)."""
+        if standalone:
+            return ("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>KR 5 arc</title>"
+                    "<style>html,body{margin:0;height:100%;overflow:hidden}</style></head><body>\n"
+                    + self._fragment(True, "100vh") + "\n</body></html>\n")
+        return self._fragment(bool(script), f"{self.height}px")
+
+    def _fragment(self, with_script, height_css):
+        cmds = self._commands_js(self._cmds.values())
+        head = f"<script>{viewer_script()}</script>\n" if with_script else ""
+        return (f'<div class="kr5-view" style="position:relative;width:100%;height:{height_css};'
+                f'overflow:hidden;border:1px solid #ccd">'
+                f'<div id="{self.id}" style="width:100%;height:100%"></div></div>\n' + head
+                + "<script>\n" + _BOOT_JS.replace("__ID__", self.id).replace("__CMDS__", cmds)
+                .replace("__TARGET__", json.dumps(self._camera_target))
+                + "\n</script>")
+
+    def size_bytes(self, standalone=False):
+        """Size of the view's HTML in bytes (the viewer script adds about 0.85 MB when included)."""
+        return len(self.html(standalone=standalone, script=False).encode("utf-8"))
+
+    def save(self, path):
+        """Write a standalone HTML page of the view; returns the path."""
+        path = Path(path)
+        path.write_text(self.html(standalone=True), encoding="utf-8")
+        return path
+
+    def _repr_html_(self):
+        global _SCRIPT_SENT
+        fragment = self.html(script=not _SCRIPT_SENT)
+        _SCRIPT_SENT = True
+        self._attach_page()
+        return fragment
+
+    def show(self):
+        """Display the view (a snapshot of the scene now) in the notebook; returns None."""
+        from IPython.display import HTML, display
+
+        display(HTML(self._repr_html_()))
+
+    # --- live updates -------------------------------------------------------------------------
+    def _attach_page(self):
+        """After a view is shown, push new commands to the page while the kernel runs."""
+        if self._shown:
+            return
+        self._shown = True
+        channel = _page_channel()
+        if channel is None:
+            return
+        view_id = self.id
+
+        def push(batch):
+            channel.send(view_id, [packed for _, packed in batch])
+
+        self._sinks.append(push)
+
+    def serve(self, open_browser=False):
+        """Mirror the view on a meshcat server (a separate tab at the returned URL).
+
+        The server is a child process that exits with this Python process, even
+        if it is killed (PR_SET_PDEATHSIG on Linux plus a parent-pid watchdog).
+        """
+        from kr5lib import _viewer_server
+
+        server = _viewer_server.start()
+        for packed in self._cmds.values():
+            server.send_packed(umsgpack.unpackb(packed), packed)
+        self._sinks.append(server.send_packed)
+        self.server = server
+        if open_browser:
+            import webbrowser
+
+            webbrowser.open(server.web_url, new=2)
+        return server.web_url
+
+
+_BOOT_JS = r"""(function(){
+  var id = "__ID__", cmds = __CMDS__;
+  var pane = document.getElementById(id);
+  if (!pane || pane.getAttribute("data-kr5") === "on") { return; }
+  if (!window.MeshCat) {
+    pane.innerHTML = '<p style="font:14px sans-serif;padding:1em">The 3D viewer script is not on ' +
+      'this page (its cell output was cleared). Run <code>view.show()</code> again after ' +
+      '<code>kr5lib.viz.reset_page()</code>, or save it with <code>view.save("view.html")</code>.</p>';
+    return;
+  }
+  pane.setAttribute("data-kr5", "on");
+  var decode = function(s) { var b = atob(s), a = new Uint8Array(b.length);
+    for (var i = 0; i < b.length; i++) { a[i] = b.charCodeAt(i); } return a; };
+  var viewer = new MeshCat.Viewer(pane);
+  var resize = viewer.set_3d_pane_size.bind(viewer);
+  viewer.set_3d_pane_size = function(w, h) {
+    w = (w === undefined) ? pane.clientWidth : w; h = (h === undefined) ? pane.clientHeight : h;
+    if (w > 0 && h > 0) { resize(w, h); }
+  };
+  if (window.ResizeObserver) { new ResizeObserver(function(){ viewer.set_3d_pane_size(); }).observe(pane); }
+  for (var i = 0; i < cmds.length; i++) { viewer.handle_command_bytearray(decode(cmds[i])); }
+  // Orbit about the point of interest (meshcat's z-up world is three.js's (x, z, -y)).
+  var c = __TARGET__; viewer.controls.target.set(c[0], c[2], -c[1]); viewer.controls.update();
+  viewer.set_3d_pane_size();
+  window.kr5viewers = window.kr5viewers || {};
+  window.kr5viewers[id] = {viewer: viewer, decode: decode};
+})();"""
+
+_PUSH_JS = r"""(function(){ var v = (window.kr5viewers || {})["__ID__"]; if (!v) { return; }
+  var cmds = __CMDS__; for (var i = 0; i < cmds.length; i++) { v.viewer.handle_command_bytearray(v.decode(cmds[i])); }
+})();"""
+
+
+def reset_page():
+    """Put the viewer script into the page again with the next view shown (e.g. after its
+    cell output was cleared)."""
+    global _SCRIPT_SENT
+    _SCRIPT_SENT = False
+
+
+class _Channel:
+    """An ipywidgets Output that carries small scripts from the kernel to shown views."""
+
+    def __init__(self, widgets):
+        from IPython.display import display
+
+        self.out = widgets.Output(layout=widgets.Layout(height="0px", overflow="hidden"))
+        self.pending = {}
+        self.displayed = False
+        self._display = display
+
+    def send(self, view_id, packed_list):
+        from IPython.display import HTML
+
+        if not self.displayed:
+            return
+        cmds = "[" + ",".join('"' + base64.b64encode(p).decode("ascii") + '"' for p in packed_list) + "]"
+        js = _PUSH_JS.replace("__ID__", view_id).replace("__CMDS__", cmds)
+        with self.out:
+            self.out.clear_output(wait=True)
+            self._display(HTML(f"<script>{js}</script>"))
+
+
+_CHANNEL = None
+
+
+def _page_channel():
+    """The kernel's channel to the page, or None outside a notebook kernel."""
+    global _CHANNEL
+    try:
+        from IPython import get_ipython
+
+        ip = get_ipython()
+        if ip is None or not hasattr(ip, "kernel"):
+            return None
+        import ipywidgets as widgets
+    except ImportError:
+        return None
+    if _CHANNEL is None:
+        _CHANNEL = _Channel(widgets)
+    return _CHANNEL
+
+
+def _safe(label):
+    return "".join(ch if ch.isalnum() or ch in "_-" else "_" for ch in str(label)) or "_"
+
+
+_STL_CACHE = {}
+
+
+def _stl(link):
+    """The committed STL bytes of a link (meshes/<link>.stl)."""
+    if link not in _STL_CACHE:
+        path = model.MESH_DIR / f"{link}.stl"
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: missing; run `python -m kr5lib.meshes meshes`")
+        _STL_CACHE[link] = path.read_bytes()
+    return _STL_CACHE[link]
+
+
+def _quaternions(R):
+    """Rotation matrices (N, 3, 3) -> quaternions (N, 4) as three.js orders them (x, y, z, w)."""
+    R = np.asarray(R, float)
+    w = np.sqrt(np.maximum(0.0, 1 + R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2])) / 2
+    x = np.sqrt(np.maximum(0.0, 1 + R[:, 0, 0] - R[:, 1, 1] - R[:, 2, 2])) / 2
+    y = np.sqrt(np.maximum(0.0, 1 - R[:, 0, 0] + R[:, 1, 1] - R[:, 2, 2])) / 2
+    z = np.sqrt(np.maximum(0.0, 1 - R[:, 0, 0] - R[:, 1, 1] + R[:, 2, 2])) / 2
+    x = np.copysign(x, R[:, 2, 1] - R[:, 1, 2])
+    y = np.copysign(y, R[:, 0, 2] - R[:, 2, 0])
+    z = np.copysign(z, R[:, 1, 0] - R[:, 0, 1])
+    q = np.stack([x, y, z, w], -1)
+    # Keep consecutive quaternions in one hemisphere so that interpolation takes the short way.
+    for k in range(1, len(q)):
+        if np.dot(q[k], q[k - 1]) < 0:
+            q[k] = -q[k]
+    return q
+
+
+def _thin(t, fps):
+    """Indices of samples at least 1/fps apart (always keeping the first and the last)."""
+    keep, last = [0], t[0]
+    for k in range(1, len(t) - 1):
+        if t[k] - last >= 1.0 / fps - 1e-12:
+            keep.append(k)
+            last = t[k]
+    keep.append(len(t) - 1)
+    return np.array(keep)
+
+
+# --- one-call views ---------------------------------------------------------------------------
+
+def show(axes_deg=HOME_DEG, height=420, **robot_kw):
+    """A view of the robot at axes_deg (deg), shown in the notebook; returns the View.
+
+    Example:
+        >>> v = show([0, -90, 90, 0, 0, 0])   # doctest: +SKIP
+    """
+    view = View(height=height).robot(axes_deg, **robot_kw)
+    if _in_kernel():
+        view.show()
+    return view
+
+
+_PALETTE = [(0.95, 0.40, 0.0), (0.15, 0.45, 0.85), (0.2, 0.65, 0.3), (0.75, 0.2, 0.6),
+            (0.85, 0.7, 0.1), (0.1, 0.65, 0.7), (0.55, 0.35, 0.2), (0.45, 0.45, 0.5)]
+
+
+def solutions(axes_deg_list, labels=None, spacing_mm=1600.0, target_pose_mm=None, height=460,
+              display=True):
+    """Several robots side by side, one per row of axes_deg_list (k, 6), like seed Fig. 2.1.
+
+    Each robot gets its own colour and a label (default: its S and T, from
+    kr5lib.kuka.status_turn) and, with target_pose_mm, the target frame
+    drawn at its flange position. Robots stand in a row along y, 1.6 m apart.
+
+    Example:
+        >>> v = solutions([[0, -90, 90, 0, 0, 0], [0, -90, 90, 0, 30, 0]], labels=["a", "b"], display=False)
+        >>> sorted(v._robots)
+        ['sol0', 'sol1']
+    """
+    Q = np.asarray(axes_deg_list, dtype=float).reshape(-1, 6)
+    if labels is None:
+        from kr5lib import kuka
+
+        S, T = kuka.status_turn(Q)
+        labels = [f"S {int(s)}, T {int(t)}" for s, t in zip(np.atleast_1d(S), np.atleast_1d(T))]
+    view = View(height=height)
+    n = len(Q)
+    for k, q in enumerate(Q):
+        if not np.all(np.isfinite(q)):
+            continue
+        dy = (k - (n - 1) / 2) * spacing_mm
+        view.robot(q, name=f"sol{k}", color=_PALETTE[k % len(_PALETTE)], offset_mm=(0, dy, 0))
+        view._label(f"/labels/sol{k}", labels[k], (0.0, dy / 1000.0, 1.75), 0.35)
+        if target_pose_mm is not None:
+            T = _pose_matrix_mm(target_pose_mm).copy()
+            T[1, 3] += dy
+            view._triad(f"/targets/sol{k}", T, "", 150.0)
+    width = max(n - 1, 0) * spacing_mm
+    view.camera(position_mm=(2600 + 0.9 * width, -0.35 * width - 1500, 1700 + 0.2 * width),
+                target_mm=(500, 0, 550))
+    if display and _in_kernel():
+        view.show()
+    return view
+
+
+def jog(axes_deg=HOME_DEG, view=None, name="kr5", height=420):
+    """Six sliders A1..A6 (ranges of Table 4.1) that move the robot of a shown view.
+
+    Returns (view, sliders_box). The view is shown first (and stays in a
+    static export at the axes it started with); the sliders push each move to
+    the page, which redraws at once.
+
+    Example:
+        >>> view, box = jog([0, -90, 90, 0, 0, 0])   # doctest: +SKIP
+    """
+    import ipywidgets as widgets
+    from IPython.display import display
+
+    if view is None:
+        view = View(height=height).robot(axes_deg, name=name)
+    sliders = [widgets.FloatSlider(value=float(a), min=float(lo), max=float(hi), step=0.5,
+                                   description=f"A{i + 1}", continuous_update=True,
+                                   layout=widgets.Layout(width="95%"))
+               for i, (a, (lo, hi)) in enumerate(zip(axes_deg, model.LIMITS_DEG))]
+
+    def moved(_change):
+        view.set_axes([s.value for s in sliders], name=name)
+
+    for s in sliders:
+        s.observe(moved, names="value")
+    channel = _page_channel()
+    view.show()
+    box = widgets.VBox(sliders + ([channel.out] if channel is not None else []))
+    if channel is not None:
+        channel.displayed = True
+    display(box)
+    return view, box
+
+
+def simulate(moves, start_deg=HOME_DEG, view=None, name="kr5", dt_s=0.04, display=True, **kw):
+    """Animate a program of moves (PTP/LIN/CIRC with their profiles) from start_deg.
+
+    The moves are sampled by kr5lib.trajectory (see its `sample_program`); the
+    animation shows the robot, its flange trace and red rings where an axis
+    leaves its range. Returns (view, samples).
+    """
+    from kr5lib import trajectory
+
+    samples = trajectory.sample_program(moves, start_deg, dt_s=dt_s, **kw)
+    t, q = samples["t"], samples["axes_deg"]
+    if view is None:
+        view = View()
+    view.robot(q[0], name=name)
+    view.animate(t, q, name=name)
+    if display and _in_kernel():
+        view.show()
+    return view, samples
+
+
+def _in_kernel():
+    try:
+        from IPython import get_ipython
+
+        ip = get_ipython()
+        return ip is not None and hasattr(ip, "kernel")
+    except ImportError:
+        return False
