@@ -28,11 +28,15 @@ from collections import namedtuple
 
 import numpy as np
 
+from kr5lib import ik, kuka
+
 __all__ = [
     "Profile", "PROFILES", "RAISE_TIME_S", "axis_vmax", "axis_amax",
     "cycloid", "cubic", "quintic", "cosine", "exponential", "trapezoid", "blended_trapezoid",
     "peak_factors", "min_duration", "trapezoid_timing",
-    "PTPTiming", "ptp_timing", "ptp_sync", "ptp_independent",
+    "PTPTiming", "ptp_timing", "ptp_sync", "ptp_independent", "AMAX", "AMAX_RATED",
+    "slerp", "lin", "circ", "Circle", "circle_through",
+    "Violation", "check_limits", "PathError", "PathAxes", "path_axes",
 ]
 
 Profile = namedtuple("Profile", "q qd qdd qddd")
@@ -45,6 +49,12 @@ RAISE_TIME_S = 0.25
 module docstring: the KR C2 datum $RAISE_TIME; no published value for the KR 5 arc)."""
 
 
+AMAX = kuka.VMAX / RAISE_TIME_S
+"""ASSUMED axis accelerations (6,) deg/s^2 at $ACC_AXIS = 100 %, lab column: VMAX / RAISE_TIME_S."""
+AMAX_RATED = kuka.VMAX_RATED / RAISE_TIME_S
+"""The same for the rated-payload speed column (deg/s^2)."""
+
+
 def axis_vmax(column="lab"):
     """Maximum axis speeds (6,) in deg/s from Table 4.1.
 
@@ -54,7 +64,6 @@ def axis_vmax(column="lab"):
     >>> axis_vmax()
     array([ 192.,  192.,  310.,  365.,  644., 1128.])
     """
-    from kr5lib import kuka
     if column == "lab":
         return np.asarray(kuka.VMAX, float)
     if column == "rated":
@@ -583,7 +592,6 @@ def slerp(R0, R1, s):
 
 
 def _frame(pose_or_matrix):
-    from kr5lib import kuka
     a = np.asarray(pose_or_matrix, float)
     if a.shape == (6,):
         return kuka.pose_to_matrix(a)
@@ -696,7 +704,7 @@ worst, with its value (deg, deg/s, deg/s^2, or mm for the shoulder) and the limi
 against; message: one sentence for a student."""
 
 
-class PathError(ValueError):
+class PathError(kuka.KinematicsError):
     """A path that cannot be followed as it stands: the message names time, axis, value, limit."""
 
 
@@ -750,7 +758,6 @@ def check_limits(t, axes_deg, qd=None, qdd=None, speed="lab", amax=None, tol=1e-
     >>> print(v[0].message)
     A5 is 140.000 deg, beyond its range limit +130 deg, from t = 0.780 s to t = 1.000 s (worst at t = 1.000 s)
     """
-    from kr5lib import kuka
     t = np.asarray(t, float)
     if isinstance(axes_deg, Profile):
         qd = axes_deg.qd if qd is None else qd
@@ -829,14 +836,12 @@ def path_axes(frames, start_axes_deg, t=None, wrist_tol_deg=1.0, elbow_tol_deg=1
     at a singularity), and the range, speed and acceleration limits of ``check_limits`` (speed
     and acceleration only when the sample times ``t`` are given).
 
-    >>> from kr5lib import kuka
     >>> start = np.array([0.0, -90, 90, 0, 45, 0])
     >>> P0 = kuka.forward(start)
     >>> path = path_axes(lin(P0, P0 + [0, 200, -100, 0, 0, 0], np.linspace(0, 1, 50)), start)
     >>> path.ok, path.status, path.axes.shape
     (True, 2, (50, 6))
     """
-    from kr5lib import ik, kuka
     F = np.asarray(frames, float)
     if F.ndim == 2 and F.shape[1] == 6:
         poses, F = F, kuka.pose_to_matrix(F)
