@@ -246,7 +246,7 @@ def read_input(path, name: str = "KUKASRC", cycloid_form: str = "loop") -> Progr
     """
     import os
     file = os.fspath(path)
-    shown = os.path.basename(file)
+    shown = file
     try:
         with open(file, "rb") as fh:
             raw = fh.read()

@@ -1,0 +1,89 @@
+"""Command line: generate KRL from an input file, or replay a KRL program into an RSI-like log.
+
+    python -m kr5lib.krl generate INPUT -o DIR [--name NAME] [--cycloid loop|points]
+    python -m kr5lib.krl replay DIR/NAME.src -o LOG.csv
+
+A bad input prints one line ``FILE:LINE: what is wrong`` and exits with status 1; nothing is
+written then, and files from an earlier run stay as they were.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+
+
+def _parser():
+    ap = argparse.ArgumentParser(prog="python -m kr5lib.krl",
+                                 description="KRL for the KUKA KR 5 arc: generate .src/.dat, replay them.")
+    sub = ap.add_subparsers(dest="command", required=True)
+    g = sub.add_parser("generate", help="write DIR/NAME.src and DIR/NAME.dat from an input file")
+    g.add_argument("input", help="input file in the seed's Input.txt format (see kr5lib.krl.inputfmt)")
+    g.add_argument("-o", "--outdir", required=True, help="folder for NAME.src and NAME.dat")
+    g.add_argument("--name", default="KUKASRC", help="program name (default KUKASRC, as in the seed)")
+    g.add_argument("--cycloid", choices=("loop", "points"), default="loop",
+                   help="CYCLOID AXIS as the runtime FOR loop (default) or as precomputed points")
+    r = sub.add_parser("replay", help="replay NAME.src (and NAME.dat) through the controller model")
+    r.add_argument("src", help="the .src file; the .dat of the same name is read from beside it")
+    r.add_argument("-o", "--output", required=True, help="CSV log: t_s, A1..A6, X, Y, Z, A, B, C per 12 ms")
+    return ap
+
+
+def _generate(args):
+    from .emit import write_program
+    from .inputfmt import read_input
+    from .program import check_name, ProgramError
+    try:
+        name = check_name(args.name)
+    except ProgramError as exc:
+        raise ProgramError(f"--name: {exc.message}") from None
+    program = read_input(args.input, name=name, cycloid_form=args.cycloid)
+    src, dat = write_program(program, args.outdir)
+    moves = sum(1 for c in program.commands if type(c).__name__ in
+                ("Home", "GoHome", "PtpAxes", "PtpPose", "Lin", "Circ", "Cycloid"))
+    print(f"wrote {src} and {dat} ({moves} motions)")
+
+
+def _replay(args):
+    from .replay import replay
+    log = replay(args.src)
+    out = os.fspath(args.output)
+    folder = os.path.dirname(os.path.abspath(out))
+    text = log.csv_text()
+    fd, tmp = tempfile.mkstemp(prefix=".log-", dir=folder)
+    try:
+        with os.fdopen(fd, "w", newline="\n") as fh:
+            fh.write(text)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
+        os.replace(tmp, out)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    for w in log.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    rows = text.count("\n") - 1
+    print(f"replayed {args.src}: {log.duration:.3f} s, wrote {out} ({rows} rows every 12 ms)")
+
+
+def main(argv=None):
+    args = _parser().parse_args(argv)
+    from .program import ProgramError
+    try:
+        if args.command == "generate":
+            _generate(args)
+        else:
+            _replay(args)
+    except ProgramError as exc:
+        print(str(exc), file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"{getattr(exc, 'filename', None) or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

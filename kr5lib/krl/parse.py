@@ -1,0 +1,538 @@
+"""A parser for the subset of KRL that :mod:`kr5lib.krl.emit` writes and the seed's Appendix A uses.
+
+KRL is line oriented: one statement a line, ``;`` starts a comment (folds are comments),
+keywords and names are case-insensitive. The subset:
+
+* header lines ``&ACCESS``, ``&REL``, ``&PARAM``; ``DEF NAME( )`` ... ``END``;
+  ``DEFDAT NAME [PUBLIC]`` ... ``ENDDAT``;
+* declarations ``[DECL] [GLOBAL] [CONST] TYPE name[, name] [= value]`` of INT, REAL, BOOL,
+  CHAR arrays, AXIS, E6AXIS, POS, E6POS, FRAME, PDAT, LDAT, FDAT, RSIERR; ``EXT`` and
+  ``INTERRUPT DECL`` lines (read, no effect);
+* assignments to variables, struct components (``X.A1``) and array elements (``$VEL_AXIS[1]``);
+  expressions with + - * / , comparisons, AND OR NOT, SIN COS (degrees), ABS SQRT, struct
+  literals ``{A1 0.0, ...}``, enums ``#INITMOV``, strings;
+* ``FOR ... TO ... [STEP k]`` / ``ENDFOR``, ``IF ... THEN`` / ``ELSE`` / ``ENDIF``;
+* ``PTP``, ``LIN``, ``CIRC aux, end`` with ``C_PTP`` and ``C_DIS``; ``WAIT SEC t``;
+  ``BAS(...)`` calls; the RSI functions ST_MONITOR ... ST_ON, ST_OFF; ``INTERRUPT ON n``.
+
+Anything else raises :class:`KrlError` ``FILE:LINE: what is outside the subset``.
+
+>>> stmts = parse_module("DEF T( )\\nDECL INT I\\nI = 1 + 2*3\\nEND\\n", "T.src").body
+>>> stmts[-1].kind, stmts[-1].line
+('assign', 3)
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+from .program import ProgramError, Where
+
+__all__ = ["KrlError", "Stmt", "Module", "parse_module", "tokenize", "TYPES"]
+
+
+class KrlError(ProgramError):
+    """A KRL file that this parser or the replay does not accept: ``FILE:LINE: why``."""
+
+
+TYPES = {"INT", "REAL", "BOOL", "CHAR", "AXIS", "E6AXIS", "POS", "E6POS", "FRAME", "PDAT", "LDAT",
+         "FDAT", "RSIERR", "LOAD"}
+
+_TOKEN = re.compile(r"""
+    (?P<ws>[ \t\f\v]+)
+  | (?P<num>(?:\d+\.\d*|\.\d+|\d+)(?:[eE][+-]?\d+)?)
+  | (?P<bits>'[Bb][01]+')
+  | (?P<str>"[^"]*")
+  | (?P<enum>\#[A-Za-z_$][A-Za-z0-9_$]*)
+  | (?P<name>[A-Za-z_$][A-Za-z0-9_$]*)
+  | (?P<op>==|<>|<=|>=|[-+*/=<>(){}\[\],.:])
+""", re.VERBOSE)
+
+
+@dataclass
+class Tok:
+    kind: str
+    text: str
+    value: object = None
+
+
+def tokenize(text: str, where: Where):
+    """Tokens of one line (without its comment); names come back in capitals."""
+    out = []
+    pos = 0
+    while pos < len(text):
+        m = _TOKEN.match(text, pos)
+        if not m:
+            raise KrlError(f"unexpected character {text[pos]!r} in {text.strip()!r}", where)
+        pos = m.end()
+        kind = m.lastgroup
+        s = m.group()
+        if kind == "ws":
+            continue
+        if kind == "num":
+            value = float(s) if any(c in s for c in ".eE") else int(s)
+            out.append(Tok("num", s, value))
+        elif kind == "bits":
+            out.append(Tok("num", s, int(s[2:-1], 2)))
+        elif kind == "str":
+            out.append(Tok("str", s, s[1:-1]))
+        elif kind == "enum":
+            out.append(Tok("enum", s.upper(), s[1:].upper()))
+        elif kind == "name":
+            out.append(Tok("name", s.upper(), s.upper()))
+        else:
+            out.append(Tok("op", s, s))
+    return out
+
+
+def _strip_comment(line: str) -> str:
+    # a ';' inside a string is not a comment
+    inside = False
+    for i, c in enumerate(line):
+        if c == '"':
+            inside = not inside
+        elif c == ";" and not inside:
+            return line[:i]
+    return line
+
+
+@dataclass
+class Stmt:
+    """One statement: kind, line number, and its parts (see parse_module)."""
+    kind: str
+    line: int
+    parts: tuple = ()
+    body: list = field(default_factory=list)
+    orelse: list = field(default_factory=list)
+
+
+@dataclass
+class Module:
+    """A parsed .src (kind 'DEF') or .dat (kind 'DEFDAT'): name, statements, file."""
+    kind: str
+    name: str
+    body: list
+    file: str
+
+
+class _Line:
+    """A cursor over the tokens of one line, for the recursive-descent expression parser."""
+
+    def __init__(self, toks, where):
+        self.toks = toks
+        self.i = 0
+        self.where = where
+
+    def peek(self, k=0):
+        j = self.i + k
+        return self.toks[j] if j < len(self.toks) else None
+
+    def at(self, text, k=0):
+        t = self.peek(k)
+        return t is not None and t.kind in ("op", "name") and t.text == text
+
+    def take(self, text=None, kind=None):
+        t = self.peek()
+        if t is None:
+            raise self.error(f"the line ends where {text or kind or 'more'} was expected")
+        if text is not None and not (t.kind in ("op", "name") and t.text == text):
+            raise self.error(f"expected {text!r}, found {t.text!r}")
+        if kind is not None and t.kind != kind:
+            raise self.error(f"expected a {kind}, found {t.text!r}")
+        self.i += 1
+        return t
+
+    def done(self):
+        return self.i >= len(self.toks)
+
+    def end(self):
+        if not self.done():
+            raise self.error(f"unexpected {self.peek().text!r} at the end of the statement")
+
+    def error(self, msg):
+        return KrlError(msg, self.where)
+
+    # expressions, KRL priorities: NOT; * /; + -; AND; EXOR; OR; comparisons
+    def expr(self):
+        left = self.or_()
+        while self.peek() is not None and self.peek().kind == "op" and self.peek().text in (
+                "==", "<>", "<", ">", "<=", ">="):
+            op = self.take().text
+            left = ("bin", op, left, self.or_())
+        return left
+
+    def or_(self):
+        left = self.exor()
+        while self.at("OR"):
+            self.take()
+            left = ("bin", "OR", left, self.exor())
+        return left
+
+    def exor(self):
+        left = self.and_()
+        while self.at("EXOR"):
+            self.take()
+            left = ("bin", "EXOR", left, self.and_())
+        return left
+
+    def and_(self):
+        left = self.add()
+        while self.at("AND"):
+            self.take()
+            left = ("bin", "AND", left, self.add())
+        return left
+
+    def add(self):
+        left = self.mul()
+        while self.at("+") or self.at("-"):
+            op = self.take().text
+            left = ("bin", op, left, self.mul())
+        return left
+
+    def mul(self):
+        left = self.unary()
+        while self.at("*") or self.at("/"):
+            op = self.take().text
+            left = ("bin", op, left, self.unary())
+        return left
+
+    def unary(self):
+        if self.at("-") or self.at("+"):
+            op = self.take().text
+            return ("un", op, self.unary())
+        if self.at("NOT"):
+            self.take()
+            return ("un", "NOT", self.unary())
+        return self.primary()
+
+    def primary(self):
+        t = self.peek()
+        if t is None:
+            raise self.error("the line ends where a value was expected")
+        if t.kind == "num":
+            self.i += 1
+            return ("num", t.value)
+        if t.kind == "str":
+            self.i += 1
+            return ("str", t.value)
+        if t.kind == "enum":
+            self.i += 1
+            return ("enum", t.value)
+        if t.kind == "op" and t.text == "(":
+            self.take("(")
+            e = self.expr()
+            self.take(")")
+            return e
+        if t.kind == "op" and t.text == "{":
+            return self.struct()
+        if t.kind == "name":
+            if t.text in ("TRUE", "FALSE"):
+                self.i += 1
+                return ("bool", t.text == "TRUE")
+            if self.at("(", 1):
+                name = self.take().text
+                self.take("(")
+                args = []
+                if not self.at(")"):
+                    args.append(self.expr())
+                    while self.at(","):
+                        self.take(",")
+                        args.append(self.expr())
+                self.take(")")
+                return ("call", name, args)
+            return self.ref()
+        raise self.error(f"unexpected {t.text!r} where a value was expected")
+
+    def ref(self):
+        name = self.take(kind="name").text
+        acc = []
+        while True:
+            if self.at("."):
+                self.take(".")
+                acc.append(("field", self.take(kind="name").text))
+            elif self.at("["):
+                self.take("[")
+                if self.at("]"):
+                    self.take("]")
+                    acc.append(("all", None))
+                else:
+                    idx = [self.expr()]
+                    while self.at(","):
+                        self.take(",")
+                        idx.append(self.expr())
+                    self.take("]")
+                    acc.append(("index", idx))
+            else:
+                return ("ref", name, tuple(acc))
+
+    def struct(self):
+        self.take("{")
+        items = []
+        # an optional leading type name: {E6AXIS: A1 0, ...}
+        if self.peek() is not None and self.peek().kind == "name" and self.at(":", 1):
+            self.take()
+            self.take(":")
+        while not self.at("}"):
+            comp = self.take(kind="name").text
+            if self.at("["):          # POINT2[] " " style
+                self.take("[")
+                self.take("]")
+            items.append((comp, self.expr()))
+            if self.at(","):
+                self.take(",")
+            elif not self.at("}"):
+                raise self.error(f"expected ',' or '}}' in a struct value, found "
+                                 f"{self.peek().text if self.peek() else 'the end of the line'!r}")
+        self.take("}")
+        return ("struct", tuple(items))
+
+
+_UNSUPPORTED = {"WHILE", "ENDWHILE", "LOOP", "ENDLOOP", "REPEAT", "UNTIL", "SWITCH", "CASE", "ENDSWITCH",
+                "GOTO", "HALT", "TRIGGER", "PTP_REL", "LIN_REL", "CIRC_REL", "SPLINE", "SPTP", "SLIN", "SCIRC",
+                "DEFFCT", "ENDFCT", "RETURN", "EXIT", "CONTINUE", "BRAKE", "RESUME", "PULSE", "SIGNAL",
+                "STRUC", "ENUM", "IMPORT", "ANIN", "ANOUT", "DELAY", "WAIT FOR"}
+
+
+def parse_module(text: str, file: str) -> Module:
+    """Parse the text of a .src or .dat file into a :class:`Module` of statements.
+
+    Statement kinds and parts: ``decl`` (type, [(name, size, init expr)]), ``assign``
+    (target ref, expr), ``ptp``/``lin`` (target expr, approx words), ``circ`` (aux, target,
+    approx words), ``wait`` (expr), ``for`` (var, start, stop, step; body), ``if`` (cond; body,
+    orelse), ``call`` (name, args), ``interrupt`` (), ``ext`` ().
+    """
+    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    module = None
+    stack = []          # open FOR / IF statements
+    ended = False
+    current = None
+
+    first_statement = [None]
+
+    def add(stmt):
+        if stmt.kind in ("decl", "ext"):
+            if first_statement[0] is not None:
+                raise KrlError(f"declaration after the first statement (line {first_statement[0]}): "
+                               "KRL needs every DECL before the first statement", Where(file, stmt.line))
+        elif first_statement[0] is None:
+            first_statement[0] = stmt.line
+        (stack[-1][1] if stack else current).append(stmt)
+
+    for n, raw in enumerate(lines, start=1):
+        where = Where(file, n)
+        line = _strip_comment(raw).strip()
+        if not line:
+            continue
+        if line.startswith("&"):
+            if module is not None:
+                raise KrlError(f"header line {line!r} after the {module.kind}", where)
+            continue
+        toks = tokenize(line, where)
+        cur = _Line(toks, where)
+        head = toks[0].text if toks[0].kind == "name" else None
+        if ended:
+            raise KrlError(f"{line!r} after the end of the {module.kind}", where)
+        if module is None:
+            if head == "GLOBAL" and cur.at("DEF", 1):
+                cur.take()
+                head = "DEF"
+            if head == "DEF":
+                cur.take("DEF")
+                name = cur.take(kind="name").text
+                cur.take("(")
+                if not cur.at(")"):
+                    raise KrlError(f"DEF {name} with parameters is outside the subset this replay models", where)
+                cur.take(")")
+                cur.end()
+                module = Module("DEF", name, [], file)
+            elif head == "DEFDAT":
+                cur.take("DEFDAT")
+                name = cur.take(kind="name").text
+                if cur.at("PUBLIC"):
+                    cur.take()
+                cur.end()
+                module = Module("DEFDAT", name, [], file)
+            else:
+                raise KrlError(f"expected DEF or DEFDAT, found {line!r}", where)
+            current = module.body
+            continue
+        if head in ("END", "ENDDAT"):
+            want = "END" if module.kind == "DEF" else "ENDDAT"
+            if head != want or len(toks) != 1:
+                raise KrlError(f"{line!r} cannot close a {module.kind} (use {want})", where)
+            if stack:
+                raise KrlError(f"{want} while the {stack[-1][0].kind.upper()} of line {stack[-1][0].line} "
+                               "is still open", where)
+            ended = True
+            continue
+        stmt = _statement(cur, head, line, module, where)
+        if stmt is None:
+            continue
+        if stmt.kind in ("endfor", "endif", "else"):
+            if not stack:
+                raise KrlError(f"{line} without a matching {'FOR' if stmt.kind == 'endfor' else 'IF'}", where)
+            top, _ = stack[-1]
+            if stmt.kind == "endfor":
+                if top.kind != "for":
+                    raise KrlError(f"ENDFOR closes the IF of line {top.line} (use ENDIF)", where)
+                stack.pop()
+            elif stmt.kind == "endif":
+                if top.kind != "if":
+                    raise KrlError(f"ENDIF closes the FOR of line {top.line} (use ENDFOR)", where)
+                stack.pop()
+            else:
+                if top.kind != "if" or stack[-1][1] is top.orelse:
+                    raise KrlError("ELSE without an open IF ... THEN", where)
+                stack[-1] = (top, top.orelse)
+            continue
+        add(stmt)
+        if stmt.kind in ("for", "if"):
+            stack.append((stmt, stmt.body))
+    if module is None:
+        raise KrlError("no DEF or DEFDAT in the file", Where(file, 1))
+    if not ended:
+        raise KrlError(f"the {module.kind} {module.name} has no {'END' if module.kind == 'DEF' else 'ENDDAT'}",
+                       Where(file, len(lines)))
+    return module
+
+
+def _statement(cur: _Line, head, line, module, where):
+    toks = cur.toks
+    if module.kind == "DEFDAT" and head not in ("DECL", "EXT", "EXTFCT", "GLOBAL", "CONST") and head not in TYPES:
+        raise KrlError(f"a data list holds declarations only, found {line!r}", where)
+    if head in ("EXT", "EXTFCT", "EXTDEF"):
+        return Stmt("ext", where.line)
+    if head in ("DECL", "GLOBAL", "CONST") and not (head == "GLOBAL" and cur.at("INTERRUPT", 1)):
+        while cur.at("DECL") or cur.at("GLOBAL") or cur.at("CONST"):
+            cur.take()
+        return _decl(cur, where)
+    if head in TYPES and (len(toks) > 1 and toks[1].kind == "name"):
+        return _decl(cur, where)
+    if head in ("GLOBAL", "INTERRUPT"):
+        if cur.at("GLOBAL"):
+            cur.take()
+        cur.take("INTERRUPT")
+        if cur.at("DECL"):
+            cur.take()
+            cur.take(kind="num")
+            cur.take("WHEN")
+            while not cur.at("DO"):
+                if cur.done():
+                    raise KrlError("INTERRUPT DECL without DO", where)
+                cur.i += 1
+            cur.take("DO")
+            cur.take(kind="name")
+            cur.take("(")
+            cur.take(")")
+            cur.end()
+            return Stmt("interrupt", where.line)
+        word = cur.take(kind="name").text
+        if word not in ("ON", "OFF", "ENABLE", "DISABLE"):
+            raise KrlError(f"INTERRUPT {word} is outside the subset this replay models", where)
+        if not cur.done():
+            cur.take(kind="num")
+        cur.end()
+        return Stmt("interrupt", where.line)
+    if head == "FOR":
+        cur.take("FOR")
+        var = cur.take(kind="name").text
+        cur.take("=")
+        start = cur.expr()
+        cur.take("TO")
+        stop = cur.expr()
+        step = ("num", 1)
+        if cur.at("STEP"):
+            cur.take()
+            step = cur.expr()
+        cur.end()
+        return Stmt("for", where.line, (var, start, stop, step))
+    if head == "ENDFOR":
+        cur.take()
+        cur.end()
+        return Stmt("endfor", where.line)
+    if head == "IF":
+        cur.take("IF")
+        cond = cur.expr()
+        cur.take("THEN")
+        cur.end()
+        return Stmt("if", where.line, (cond,))
+    if head == "ELSE":
+        cur.take()
+        cur.end()
+        return Stmt("else", where.line)
+    if head == "ENDIF":
+        cur.take()
+        cur.end()
+        return Stmt("endif", where.line)
+    if head == "WAIT":
+        cur.take("WAIT")
+        if not cur.at("SEC"):
+            raise KrlError("WAIT FOR is outside the subset this replay models (only WAIT SEC)", where)
+        cur.take("SEC")
+        e = cur.expr()
+        cur.end()
+        return Stmt("wait", where.line, (e,))
+    if head in ("PTP", "LIN"):
+        cur.take()
+        target = cur.expr()
+        approx = _approx(cur)
+        return Stmt(head.lower(), where.line, (target, approx))
+    if head == "CIRC":
+        cur.take()
+        aux = cur.expr()
+        cur.take(",")
+        target = cur.expr()
+        if cur.at(","):
+            raise KrlError("CIRC with a circle angle CA is outside the subset this replay models", where)
+        approx = _approx(cur)
+        return Stmt("circ", where.line, (aux, target, approx))
+    if head in _UNSUPPORTED or (head is None):
+        raise KrlError(f"{(head or toks[0].text)!r} is outside the KRL subset this replay models", where)
+    if head is not None and cur.at("(", 1):
+        e = cur.primary()
+        cur.end()
+        return Stmt("call", where.line, (e[1], e[2]))
+    # assignment
+    target = cur.ref()
+    if not cur.at("="):
+        raise KrlError(f"{line!r} is not a statement of the KRL subset this replay models", where)
+    cur.take("=")
+    value = cur.expr()
+    cur.end()
+    return Stmt("assign", where.line, (target, value))
+
+
+def _approx(cur: _Line):
+    words = []
+    while not cur.done():
+        w = cur.take(kind="name").text
+        if w not in ("C_PTP", "C_DIS", "C_VEL", "C_ORI"):
+            raise cur.error(f"unexpected {w!r} after the motion's target")
+        words.append(w)
+    return tuple(words)
+
+
+def _decl(cur: _Line, where):
+    typ = cur.take(kind="name").text
+    if typ not in TYPES:
+        raise KrlError(f"type {typ} is outside the subset this replay models "
+                       f"(known: {', '.join(sorted(TYPES))})", where)
+    items = []
+    while True:
+        name = cur.take(kind="name").text
+        size = None
+        if cur.at("["):
+            cur.take("[")
+            size = cur.take(kind="num").value
+            cur.take("]")
+        init = None
+        if cur.at("="):
+            cur.take("=")
+            init = cur.expr()
+        items.append((name, size, init))
+        if cur.at(","):
+            cur.take(",")
+            continue
+        break
+    cur.end()
+    return Stmt("decl", where.line, (typ, tuple(items)))

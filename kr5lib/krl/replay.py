@@ -1,0 +1,1044 @@
+"""Replay a KRL program through a model of the controller: the RSI-like log of seed 4.2.3.
+
+:func:`replay` reads NAME.src (and NAME.dat beside it), runs it statement by statement in an
+interpreter of the subset of :mod:`kr5lib.krl.parse`, hands every motion to a
+:class:`Controller`, and returns a :class:`Log`: one row every interpolation cycle with the
+time, A1..A6 and X, Y, Z, A, B, C, as the seed's RSI monitor streamed them to its PC.
+
+The controller model and its ASSUMPTIONS (the real KR C2 is not published in this detail):
+
+* Interpolation cycle 12 ms (KR C2). The log samples every cycle from t = 0.
+* PTP: the synchronised trapezoid of :func:`kr5lib.trajectory.ptp_timing` - every axis
+  starts, ends accelerating, starts braking and stops together; the leading axis runs at
+  $VEL_AXIS[i] % of its Table 4.1 speed (lab column) and accelerates at $ACC_AXIS[i] % of
+  ``trajectory.axis_amax()`` (Table 4.1 speed / RAISE_TIME_S, an assumed 0.25 s).
+* Approximation (C_PTP): consecutive PTP moves blend without stopping. The model is the
+  classic via-point blend: each move cruises at its synchronised velocity (leading axis at its
+  $VEL_AXIS limit, no acceleration ramps of its own), and at every via point the velocity
+  changes linearly from one move's to the next's in the shortest time the accelerations
+  allow, centred on the point; the robot passes the via point at a distance of
+  tau |dv| / 8 instead of through it (tau the blend time, dv the velocity change). The size of
+  $APO.CPTP is checked (1..100) but the approximation zone is assumed large enough for the
+  blend. A move too short to hold its blends is slowed until they fit. Every move lasts at
+  least one interpolation cycle (the controller plans one move per cycle at most), which is
+  why very many very short moves make the motion slower (the seed's remark 3 in 4.2.3).
+* The last motion before WAIT, before a LIN or CIRC, before the end, and any motion without
+  C_PTP stops exactly on its target. C_DIS between CP motions keeps the path speed through
+  the corner (the corner itself is not rounded); a PTP into a CP motion stops.
+* LIN and CIRC: the TCP moves on the line or circle (orientation by slerp) with a trapezoid
+  in path length at $VEL.CP (m/s) and $ACC.CP (m/s^2), or slower when the orientation change
+  needs more time at $VEL.ORI1 (deg/s); the axes come from the inverse kinematics on the
+  start's IK branch. Axis speeds are not limited during CP motions: ``Log.warnings`` says where
+  an axis exceeds its Table 4.1 speed.
+* $VEL_AXIS and $ACC_AXIS must be whole percent 1..100 (a REAL assigned to them is rounded, as
+  the controller rounds): anything else stops the replay with ``FILE:LINE`` - the seed's
+  negative percent for a move in the negative direction is such an error.
+* RSI: ST_ON starts the log and ST_OFF stops it, at the time the motion before them ends.
+  A program without ST_ON logs the whole run.
+
+>>> import os, tempfile
+>>> from kr5lib.krl.program import Program
+>>> from kr5lib.krl.emit import write_program
+>>> d = tempfile.mkdtemp()
+>>> src, _ = write_program(Program("DEMO").home([0, -90, 90, 0, 0, 0]).ptp([30, -90, 90, 0, 0, 0], 50), d)
+>>> log = replay(src)
+>>> log.axes[-1, 0], round(log.t[-1], 3) >= 0.5
+(30.0, True)
+"""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from . import parse as kp
+from .parse import KrlError
+from .program import Where
+
+__all__ = ["IPO_CYCLE_S", "Log", "Controller", "replay", "replay_text", "KrlError"]
+
+IPO_CYCLE_S = 0.012
+ACC_CP_MAX = 2.3            # m/s^2 at $ACC.CP 100 % (ASSUMED, a KR C2 default)
+VEL_ORI_DEFAULT = 400.0     # deg/s, $VEL.ORI1 after BAS(#INITMOV)
+MAX_LOOP = 1_000_000
+
+_COMPONENTS = {
+    "AXIS": ("A1", "A2", "A3", "A4", "A5", "A6"),
+    "E6AXIS": ("A1", "A2", "A3", "A4", "A5", "A6", "E1", "E2", "E3", "E4", "E5", "E6"),
+    "POS": ("X", "Y", "Z", "A", "B", "C", "S", "T"),
+    "E6POS": ("X", "Y", "Z", "A", "B", "C", "S", "T", "E1", "E2", "E3", "E4", "E5", "E6"),
+    "FRAME": ("X", "Y", "Z", "A", "B", "C"),
+    "PDAT": ("VEL", "ACC", "APO_DIST", "APO_MODE", "GEAR_JERK"),
+    "LDAT": ("VEL", "ACC", "APO_DIST", "APO_FAC", "AXIS_VEL", "AXIS_ACC", "ORI_TYP", "CIRC_TYP",
+             "JERK_FAC", "GEAR_JERK", "EXAX_IGN"),
+    "FDAT": ("TOOL_NO", "BASE_NO", "IPO_FRAME", "POINT2", "TQ_STATE"),
+    "LOAD": ("M", "CM", "J"),
+    "APO": ("CPTP", "CDIS", "CORI", "CVEL"),
+    "VELCP": ("CP", "ORI1", "ORI2"),
+}
+_INT_COMPONENTS = {"S", "T", "TOOL_NO", "BASE_NO", "CPTP", "CVEL"}
+
+
+class Struct(dict):
+    """A KRL structure value: components by name, with its type."""
+
+    def __init__(self, typ, items=()):
+        super().__init__(items)
+        self.type = typ
+
+
+class Enum(str):
+    """A KRL enum value such as #INITMOV (the name without '#')."""
+
+
+class Var:
+    __slots__ = ("type", "value", "size", "const")
+
+    def __init__(self, typ, value=None, size=None, const=False):
+        self.type, self.value, self.size, self.const = typ, value, size, const
+
+
+# ---------------------------------------------------------------------------------------------
+# The log
+
+class Log:
+    """The RSI-like log: arrays for notebooks, CSV for files.
+
+    ``t`` (N,) s; ``axes`` (N, 6) deg; ``pose`` (N, 6) X, Y, Z mm and A, B, C deg of the TCP in
+    $BASE; ``axes_vel`` (N, 6) deg/s (the model's velocity); ``line`` (N,) the .src line of the
+    motion being executed (0 when standing); ``rsi`` (N,) True while the RSI monitor sends.
+    ``targets`` lists (time, axes, exact, line) for every motion's target; ``warnings`` notes.
+    """
+
+    def __init__(self, t, axes, axes_vel, pose, line, rsi, targets, warnings, file):
+        self.t, self.axes, self.axes_vel, self.pose = t, axes, axes_vel, pose
+        self.line, self.rsi, self.targets, self.warnings, self.file = line, rsi, targets, warnings, file
+
+    def __len__(self):
+        return len(self.t)
+
+    def __repr__(self):
+        return f"Log({os.path.basename(self.file)!r}, {len(self.t)} cycles, {self.duration:.3f} s)"
+
+    @property
+    def duration(self):
+        """Time (s) until the last motion ends."""
+        return float(self._end)
+
+    def logged(self):
+        """The rows the RSI monitor sends: (t, axes, pose) while it is on (all rows if never on)."""
+        m = self.rsi if self.rsi.any() else np.ones(len(self.t), bool)
+        return self.t[m], self.axes[m], self.pose[m]
+
+    def csv_text(self):
+        """The log as CSV text: t_s, A1..A6 (deg), X, Y, Z (mm), A, B, C (deg) per cycle."""
+        t, axes, pose = self.logged()
+        head = "t_s,A1,A2,A3,A4,A5,A6,X,Y,Z,A,B,C"
+        rows = np.column_stack([t, axes, pose])
+        lines = [head] + [",".join(f"{v:.6f}" if k == 0 else f"{v:.4f}" for k, v in enumerate(r)) for r in rows]
+        return "\n".join(lines) + "\n"
+
+    def to_csv(self, path):
+        """Write the CSV (see :meth:`csv_text`) to ``path``."""
+        with open(path, "w", newline="\n") as fh:
+            fh.write(self.csv_text())
+        return path
+
+
+# ---------------------------------------------------------------------------------------------
+# The controller model
+
+def _vmax():
+    from kr5lib import trajectory
+    return trajectory.axis_vmax()
+
+
+def _amax():
+    from kr5lib import trajectory
+    return trajectory.axis_amax()
+
+
+class Controller:
+    """Collects the motions the interpreter hands over and plans them (see the module docstring)."""
+
+    def __init__(self, start_axes):
+        self.motions = []           # dicts, in program order
+        self.position = None if start_axes is None else np.asarray(start_axes, float)
+        self.start = self.position
+        self.events = []            # (index of the motion count at the event, "on"/"off")
+        self.warnings = []
+
+    # called by the interpreter ---------------------------------------------------------------
+    def ptp(self, target_deg, vel_pct, acc_pct, approx, cptp, line):
+        self.motions.append(dict(kind="ptp", q1=np.asarray(target_deg, float), vel=np.asarray(vel_pct, float),
+                                 acc=np.asarray(acc_pct, float), approx=approx, line=line))
+        self.position = np.asarray(target_deg, float)
+
+    def cp(self, kind, frames, flanges, axes, duration, ramp, approx, line, vel):
+        self.motions.append(dict(kind="cp", cpkind=kind, frames=frames, axes=axes, duration=duration,
+                                 ramp=ramp, approx=approx, line=line, vel=vel))
+        self.position = axes[-1]
+
+    def wait(self, seconds, line):
+        self.motions.append(dict(kind="wait", duration=float(seconds), line=line))
+
+    def rsi(self, on):
+        self.events.append((len(self.motions), on))
+
+    # planning --------------------------------------------------------------------------------
+    def plan(self, start_axes):
+        """Blocks (t0, t1, sampler) covering the run; sampler(t_rel) -> (axes, vel)."""
+        from kr5lib import trajectory
+        blocks = []
+        marks = {}                  # motion index -> time its block starts
+        t = 0.0
+        q = np.asarray(start_axes, float)
+        targets = []
+        i = 0
+        n = len(self.motions)
+        vmax, amax = _vmax(), _amax()
+        while i < n:
+            m = self.motions[i]
+            marks[i] = t
+            if m["kind"] == "wait":
+                blocks.append((t, t + m["duration"], _hold(q), 0))
+                t += m["duration"]
+                i += 1
+                continue
+            if m["kind"] == "cp":
+                j = i
+                while j + 1 < n and self.motions[j]["kind"] == "cp" and self.motions[j]["approx"] \
+                        and self.motions[j + 1]["kind"] == "cp":
+                    j += 1
+                for k in range(i, j + 1):
+                    mk = self.motions[k]
+                    marks[k] = t
+                    blocks.append((t, t + mk["duration"], _cp_sampler(mk, continuous=(k > i, k < j)), mk["line"]))
+                    t += mk["duration"]
+                    targets.append((t, mk["axes"][-1], k == j, mk["line"], 0.0))
+                q = self.motions[j]["axes"][-1]
+                i = j + 1
+                continue
+            # a run of PTP moves joined by C_PTP
+            j = i
+            while j + 1 < n and self.motions[j]["approx"] and self.motions[j + 1]["kind"] == "ptp":
+                j += 1
+            run = self.motions[i:j + 1]
+            for k in range(i, j + 1):
+                marks[k] = t
+            if len(run) == 1:
+                tm = trajectory.ptp_timing(q, m["q1"], m["vel"], m["acc"])
+                q0, q1 = q.copy(), m["q1"].copy()
+                blocks.append((t, t + tm.duration, _ptp_sampler(q0, q1, tm), m["line"]))
+                t += tm.duration
+                targets.append((t, q1, True, m["line"], 0.0))
+            else:
+                sampler, times, dev = _chain(q, run, vmax, amax)
+                blocks.append((t, t + times[-1], sampler, run[0]["line"]))
+                for mk, tk, dk in zip(run, times[1:], dev):
+                    targets.append((t + tk, mk["q1"], False, mk["line"], dk))
+                targets[-1] = (targets[-1][0], targets[-1][1], True, targets[-1][3], 0.0)
+                t += times[-1]
+            q = run[-1]["q1"].copy()
+            i = j + 1
+        marks[n] = t
+        return blocks, t, marks, targets
+
+
+def _hold(q):
+    q = np.asarray(q, float).copy()
+
+    def sample(tr):
+        return np.broadcast_to(q, (len(tr), 6)).copy(), np.zeros((len(tr), 6))
+    return sample
+
+
+def _ptp_sampler(q0, q1, tm):
+    from kr5lib import trajectory
+
+    def sample(tr):
+        if tm.duration == 0.0:
+            return np.broadcast_to(q1, (len(tr), 6)).copy(), np.zeros((len(tr), 6))
+        p = trajectory.trapezoid(q0, q1, tm.duration, np.asarray(tr, float), ramp_time=tm.ramp_time)
+        return p.q, p.qd
+    return sample
+
+
+def _cp_sampler(m, continuous):
+    from kr5lib import trajectory
+    frames_fn, start_deg = m["frames"]
+
+    def sample(tr):
+        tr = np.asarray(tr, float)
+        if m["duration"] == 0:
+            s = np.ones_like(tr)
+        elif continuous != (False, False):
+            # inside a C_DIS chain: constant path speed where it joins a neighbour
+            p = trajectory.trapezoid(0.0, 1.0, m["duration"], tr, ramp_time=m["ramp"])
+            s = p.q
+            if continuous[0] and continuous[1]:
+                s = np.clip(tr / m["duration"], 0, 1)
+        else:
+            s = trajectory.trapezoid(0.0, 1.0, m["duration"], tr, ramp_time=m["ramp"]).q
+        s = np.clip(np.asarray(s, float).reshape(-1), 0.0, 1.0)
+        from .geometry import frames_to_axes
+        axes = frames_to_axes(frames_fn(s), start_deg)
+        return axes, np.full((len(tr), 6), np.nan)
+    return sample
+
+
+def _chain(q_start, run, vmax, amax):
+    """Plan a chain of C_PTP moves: velocities, via-point blends; return (sampler, node times, deviations)."""
+    n = len(run)
+    q = np.vstack([q_start] + [m["q1"] for m in run])              # (n+1, 6) via points
+    delta = np.diff(q, axis=0)                                       # (n, 6)
+    Vlim = np.vstack([m["vel"] for m in run]) / 100.0 * vmax         # (n, 6) deg/s
+    Alim = np.vstack([m["acc"] for m in run]) / 100.0 * amax
+    D = np.max(np.abs(delta) / Vlim, axis=1)                         # cruise time of each move
+    D = np.maximum(D, IPO_CYCLE_S)                                   # at least one cycle
+    Anode = np.vstack([Alim[:1], np.minimum(Alim[:-1], Alim[1:]), Alim[-1:]])   # (n+1, 6)
+    for _ in range(200):
+        V = delta / D[:, None]
+        Vpad = np.vstack([np.zeros(6), V, np.zeros(6)])
+        dV = np.diff(Vpad, axis=0)                                   # (n+1, 6)
+        tau = np.max(np.abs(dV) / Anode, axis=1)                     # (n+1,)
+        need = (tau[:-1] + tau[1:]) / 2.0
+        over = need > D * (1 + 1e-9)
+        if not over.any():
+            break
+        D = np.where(over, D * np.sqrt(need / D) * 1.0001, D)
+    else:
+        D = np.maximum(D, need * 1.0001)
+        V = delta / D[:, None]
+        dV = np.diff(np.vstack([np.zeros(6), V, np.zeros(6)]), axis=0)
+        tau = np.max(np.abs(dV) / Anode, axis=1)
+    tnode = tau[0] / 2.0 + np.concatenate([[0.0], np.cumsum(D)])     # (n+1,) node times
+    t_end = tnode[-1] + tau[-1] / 2.0
+    starts = tnode - tau / 2.0
+    C1 = np.vstack([np.zeros(6), np.cumsum(dV, axis=0)])             # sum of dV_j for j < k
+    C2 = np.vstack([np.zeros(6), np.cumsum(dV * tnode[:, None], axis=0)])
+    q0 = q[0].copy()
+    qf = q[-1].copy()
+    dev = tau[1:] * np.max(np.abs(dV[1:]), axis=1) / 8.0             # how far each via point is missed
+
+    def sample(tr):
+        tr = np.asarray(tr, float)
+        m = np.searchsorted(starts, tr, side="right")                # ramps started
+        k = np.maximum(m - 1, 0)                                     # the latest, maybe active
+        s = tr - tnode[k]
+        tk = tau[k]
+        half = tk / 2.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            R = np.where(s <= -half, 0.0, np.where(s >= half, s, (s + half) ** 2 / (2.0 * np.where(tk > 0, tk, 1.0))))
+            H = np.where(s <= -half, 0.0, np.where(s >= half, 1.0, (s + half) / np.where(tk > 0, tk, 1.0)))
+        base_q = q0 + tr[:, None] * C1[k] - C2[k]
+        active = m > 0
+        pos = np.where(active[:, None], base_q + dV[k] * R[:, None], q0)
+        vel = np.where(active[:, None], C1[k] + dV[k] * H[:, None], 0.0)
+        done = tr >= t_end
+        pos[done] = qf
+        vel[done] = 0.0
+        return pos, vel
+
+    return sample, np.concatenate([[0.0], tnode[1:-1], [t_end]]), dev
+
+
+# ---------------------------------------------------------------------------------------------
+# The interpreter
+
+class _Interp:
+    def __init__(self, src_module, dat_module, start_axes):
+        self.file = src_module.file
+        self.vars = {}
+        self.ctrl = Controller(start_axes)
+        self.current = None if start_axes is None else np.asarray(start_axes, float)
+        self.handles = 0
+        self._system()
+        if dat_module is not None:
+            self.run_block(dat_module.body, dat_module.file)
+
+    def _system(self):
+        V = self.vars
+        V["$VEL_AXIS"] = Var("INT", [100] * 6, 6)
+        V["$ACC_AXIS"] = Var("INT", [100] * 6, 6)
+        V["$APO"] = Var("APO", Struct("APO", {"CPTP": 100, "CDIS": 10.0, "CORI": 10.0, "CVEL": 100}))
+        V["$VEL"] = Var("VELCP", Struct("VELCP", {"CP": 2.0, "ORI1": VEL_ORI_DEFAULT, "ORI2": VEL_ORI_DEFAULT}))
+        V["$ACC"] = Var("VELCP", Struct("VELCP", {"CP": ACC_CP_MAX, "ORI1": 1000.0, "ORI2": 1000.0}))
+        zero = {c: 0.0 for c in _COMPONENTS["FRAME"]}
+        V["$TOOL"] = Var("FRAME", Struct("FRAME", zero))
+        V["$BASE"] = Var("FRAME", Struct("FRAME", zero))
+        V["$H_POS"] = Var("E6AXIS", Struct("E6AXIS", {c: 0.0 for c in _COMPONENTS["E6AXIS"]}))
+        for b in ("$BWDSTART", "$STOPMESS"):
+            V[b] = Var("BOOL", False)
+        V["$ADVANCE"] = Var("INT", 3)
+        pd = Struct("PDAT", {"VEL": 100.0, "ACC": 100.0, "APO_DIST": 100.0})
+        V["PDAT_ACT"] = Var("PDAT", Struct("PDAT", pd))
+        V["PDEFAULT"] = Var("PDAT", Struct("PDAT", pd))
+        ld = Struct("LDAT", {"VEL": 2.0, "ACC": 100.0, "APO_DIST": 100.0})
+        V["LDAT_ACT"] = Var("LDAT", Struct("LDAT", ld))
+        V["LDEFAULT"] = Var("LDAT", Struct("LDAT", ld))
+        fd = Struct("FDAT", {"TOOL_NO": 0, "BASE_NO": 0, "IPO_FRAME": Enum("BASE"), "POINT2": " "})
+        V["FDAT_ACT"] = Var("FDAT", Struct("FDAT", fd))
+        V["FHOME"] = Var("FDAT", Struct("FDAT", fd))
+        # KUKA's usual HOME from $config.dat, for programs that use XHOME without declaring it
+        V["XHOME"] = Var("E6AXIS", Struct("E6AXIS", dict(zip(_COMPONENTS["E6AXIS"],
+                                                             [0.0, -90.0, 90.0, 0.0, 0.0, 0.0] + [0.0] * 6))))
+        self.system_names = set(V)
+
+    def err(self, msg, line, file=None):
+        return KrlError(msg, Where(file or self.file, line))
+
+    # statements ------------------------------------------------------------------------------
+    def run_block(self, stmts, file=None):
+        for st in stmts:
+            self.run(st, file or self.file)
+
+    def run(self, st, file):
+        k = st.kind
+        if k in ("ext", "interrupt"):
+            return
+        if k == "decl":
+            typ, items = st.parts
+            for name, size, init in items:
+                if name in self.vars and name not in self.system_names:
+                    raise self.err(f"{name} is declared twice", st.line, file)
+                if typ == "CHAR":
+                    var = Var("CHAR", None, size)
+                elif size is not None:
+                    var = Var(typ, [None] * int(size), int(size))
+                else:
+                    var = Var(typ)
+                self.vars[name] = var
+                if init is not None:
+                    self.assign(("ref", name, ()), self.eval(init, st.line, file), st.line, file)
+            return
+        if k == "assign":
+            target, expr = st.parts
+            self.assign(target, self.eval(expr, st.line, file), st.line, file)
+            return
+        if k == "for":
+            var, start, stop, step = st.parts
+            v = self.vars.get(var)
+            if v is None:
+                raise self.err(f"FOR variable {var} is not declared", st.line, file)
+            if v.type != "INT":
+                raise self.err(f"FOR variable {var} must be an INT, it is {v.type}", st.line, file)
+            a = self._int(self.eval(start, st.line, file), "FOR start", st.line, file)
+            b = self._int(self.eval(stop, st.line, file), "FOR end", st.line, file)
+            s = self._int(self.eval(step, st.line, file), "FOR STEP", st.line, file)
+            if s == 0:
+                raise self.err("FOR with STEP 0 never ends", st.line, file)
+            i = a
+            count = 0
+            while (i <= b) if s > 0 else (i >= b):
+                v.value = i
+                self.run_block(st.body, file)
+                i = v.value + s
+                count += 1
+                if count > MAX_LOOP:
+                    raise self.err(f"FOR loop runs more than {MAX_LOOP} times", st.line, file)
+            v.value = i
+            return
+        if k == "if":
+            c = self.eval(st.parts[0], st.line, file)
+            if not isinstance(c, bool):
+                raise self.err(f"IF needs a BOOL condition, got {c!r}", st.line, file)
+            self.run_block(st.body if c else st.orelse, file)
+            return
+        if k == "wait":
+            sec = self.eval(st.parts[0], st.line, file)
+            if not isinstance(sec, (int, float)) or isinstance(sec, bool) or not (sec >= 0) or math.isinf(sec):
+                raise self.err(f"WAIT SEC needs a time of at least 0 s, got {sec!r}", st.line, file)
+            self.ctrl.wait(float(sec), st.line)
+            return
+        if k == "call":
+            self.call(st.parts[0], st.parts[1], st.line, file, statement=True)
+            return
+        if k == "ptp":
+            target, approx = st.parts
+            self.motion_ptp(self.eval(target, st.line, file), approx, st.line, file)
+            return
+        if k in ("lin", "circ"):
+            self.motion_cp(st, file)
+            return
+        raise self.err(f"statement {k!r} is outside the subset this replay models", st.line, file)
+
+    # values ----------------------------------------------------------------------------------
+    def _int(self, v, what, line, file):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise self.err(f"{what} must be a number, got {v!r}", line, file)
+        return _round_int(v)
+
+    def eval(self, e, line, file):
+        tag = e[0]
+        if tag == "num":
+            return e[1]
+        if tag == "str":
+            return e[1]
+        if tag == "bool":
+            return e[1]
+        if tag == "enum":
+            return Enum(e[1])
+        if tag == "struct":
+            return Struct(None, [(n, self.eval(x, line, file)) for n, x in e[1]])
+        if tag == "ref":
+            return self.read(e, line, file)
+        if tag == "call":
+            return self.call(e[1], e[2], line, file)
+        if tag == "un":
+            v = self.eval(e[2], line, file)
+            if e[1] == "NOT":
+                if not isinstance(v, bool):
+                    raise self.err(f"NOT needs a BOOL, got {v!r}", line, file)
+                return not v
+            _num(v, e[1], self, line, file)
+            return -v if e[1] == "-" else v
+        if tag == "bin":
+            op = e[1]
+            a = self.eval(e[2], line, file)
+            b = self.eval(e[3], line, file)
+            if op in ("AND", "OR", "EXOR"):
+                if not (isinstance(a, bool) and isinstance(b, bool)):
+                    raise self.err(f"{op} needs BOOL values, got {a!r} and {b!r}", line, file)
+                return (a and b) if op == "AND" else (a or b) if op == "OR" else (a != b)
+            if op in ("==", "<>"):
+                if isinstance(a, Enum) or isinstance(b, Enum) or isinstance(a, bool) or isinstance(b, bool):
+                    same = a == b and type(a) is type(b)
+                else:
+                    _num(a, op, self, line, file)
+                    _num(b, op, self, line, file)
+                    same = a == b
+                return same if op == "==" else not same
+            _num(a, op, self, line, file)
+            _num(b, op, self, line, file)
+            if op == "+":
+                return a + b
+            if op == "-":
+                return a - b
+            if op == "*":
+                return a * b
+            if op == "/":
+                if b == 0:
+                    raise self.err("division by zero", line, file)
+                if isinstance(a, int) and isinstance(b, int):
+                    q = abs(a) // abs(b)               # INT / INT: the integer part (KRL)
+                    return q if (a >= 0) == (b >= 0) else -q
+                return a / b
+            return {"<": a < b, ">": a > b, "<=": a <= b, ">=": a >= b}[op]
+        raise self.err(f"expression {tag!r} is outside the subset", line, file)
+
+    def read(self, ref, line, file):
+        _, name, acc = ref
+        if name in ("$AXIS_ACT", "$POS_ACT"):
+            if self.current is None:
+                raise self.err(f"{name} read before the first motion (the position is unknown)", line, file)
+            if name == "$AXIS_ACT":
+                val = Struct("E6AXIS", dict(zip(_COMPONENTS["E6AXIS"], list(self.current) + [0.0] * 6)))
+            else:
+                val = self._pos_act()
+            return self._walk(val, acc, name, line, file)
+        var = self.vars.get(name)
+        if var is None:
+            raise self.err(f"{name} is not declared", line, file)
+        val = var.value
+        if var.size is not None and var.type != "CHAR":
+            if not acc or acc[0][0] not in ("index",):
+                raise self.err(f"{name} is an array: give an index like {name}[1]", line, file)
+            idx = self._index(var, acc[0], name, line, file)
+            val = val[idx]
+            acc = acc[1:]
+            name = f"{name}[{idx + 1}]"
+        elif var.type == "CHAR" and acc and acc[0][0] == "all":
+            acc = acc[1:]
+        if val is None:
+            raise self.err(f"{name} is used before it has a value", line, file)
+        return self._walk(val, acc, name, line, file)
+
+    def _walk(self, val, acc, name, line, file):
+        for a in acc:
+            if a[0] != "field" or not isinstance(val, Struct):
+                raise self.err(f"{name} has no component or index here", line, file)
+            if a[1] not in val:
+                raise self.err(f"{name}.{a[1]} has no value", line, file)
+            val = val[a[1]]
+            name = f"{name}.{a[1]}"
+        return val
+
+    def _index(self, var, acc, name, line, file):
+        if acc[0] != "index" or len(acc[1]) != 1:
+            raise self.err(f"{name} needs one index", line, file)
+        i = self.eval(acc[1][0], line, file)
+        if isinstance(i, bool) or not isinstance(i, int):
+            raise self.err(f"index of {name} must be an INT, got {i!r}", line, file)
+        if not 1 <= i <= var.size:
+            raise self.err(f"index {i} of {name} is outside 1..{var.size}", line, file)
+        return i - 1
+
+    def assign(self, ref, value, line, file):
+        _, name, acc = ref
+        var = self.vars.get(name)
+        if var is None:
+            raise self.err(f"{name} is not declared", line, file)
+        if name in ("$AXIS_ACT", "$POS_ACT"):
+            raise self.err(f"{name} is read-only", line, file)
+        if var.size is not None and var.type != "CHAR":
+            if not acc:
+                raise self.err(f"{name} is an array: give an index like {name}[1]", line, file)
+            idx = self._index(var, acc[0], name, line, file)
+            label = f"{name}[{idx + 1}]"
+            if len(acc) > 1:
+                raise self.err(f"{label} has no components", line, file)
+            v = _convert(var.type, value, label, self, line, file)
+            if name in ("$VEL_AXIS", "$ACC_AXIS") and not 1 <= v <= 100:
+                raise self.err(f"{label} = {v} is outside 1..100 (a whole percent of the axis maximum"
+                               f"{'; a move in the negative direction needs the absolute value' if v < 0 else ''})",
+                               line, file)
+            var.value[idx] = v
+            return
+        if var.type == "CHAR":
+            if acc and acc[0][0] != "all":
+                raise self.err(f"assign the whole string with {name}[] = \"...\"", line, file)
+            if not isinstance(value, str):
+                raise self.err(f"{name} is a CHAR array, got {value!r}", line, file)
+            if var.size is not None and len(value) > var.size:
+                raise self.err(f"{value!r} is longer than {name}[{var.size}]", line, file)
+            var.value = value
+            return
+        if not acc:
+            var.value = _convert(var.type, value, name, self, line, file, old=var.value)
+            return
+        # a component of a struct
+        if var.type not in _COMPONENTS:
+            raise self.err(f"{name} is a {var.type} and has no components", line, file)
+        if var.value is None:
+            var.value = Struct(var.type)
+        cur = var.value
+        typ = var.type
+        for a in acc[:-1]:
+            if a[0] != "field" or not isinstance(cur.get(a[1]), Struct):
+                raise self.err(f"{name} has no such component", line, file)
+            cur = cur[a[1]]
+        last = acc[-1]
+        if last[0] != "field":
+            raise self.err(f"{name} is not an array", line, file)
+        comp = last[1]
+        if typ in _COMPONENTS and comp not in _COMPONENTS[typ]:
+            raise self.err(f"{typ} has no component {comp} (it has {', '.join(_COMPONENTS[typ])})", line, file)
+        cur[comp] = _component(comp, value, f"{name}.{comp}", self, line, file)
+
+    # calls -----------------------------------------------------------------------------------
+    def call(self, name, args, line, file, statement=False):
+        if name in ("SIN", "COS", "TAN", "SQRT", "ABS", "ACOS", "ASIN"):
+            if len(args) != 1:
+                raise self.err(f"{name} takes one argument", line, file)
+            x = self.eval(args[0], line, file)
+            _num(x, name, self, line, file)
+            if name == "ABS":
+                return abs(x)
+            if name == "SQRT":
+                if x < 0:
+                    raise self.err(f"SQRT of a negative number {x!r}", line, file)
+                return math.sqrt(x)
+            if name in ("ACOS", "ASIN"):
+                if not -1 <= x <= 1:
+                    raise self.err(f"{name} of {x!r} outside -1..1", line, file)
+                return math.degrees(math.acos(x) if name == "ACOS" else math.asin(x))
+            r = math.radians(x)
+            return {"SIN": math.sin, "COS": math.cos, "TAN": math.tan}[name](r)
+        if name == "ATAN2":
+            if len(args) != 2:
+                raise self.err("ATAN2 takes two arguments", line, file)
+            y, x = (self.eval(a, line, file) for a in args)
+            return math.degrees(math.atan2(y, x))
+        if name == "BAS":
+            return self.bas(args, line, file)
+        if name.startswith("ST_"):
+            return self.rsi(name, args, line, file)
+        if name == "IR_STOPM":
+            return None
+        raise self.err(f"{name}(...) is outside the subset this replay models", line, file)
+
+    def bas(self, args, line, file):
+        if not args or args[0][0] != "enum":
+            raise self.err("BAS needs a command like BAS(#PTP_PARAMS, 100)", line, file)
+        cmd = args[0][1]
+        vals = [self.eval(a, line, file) for a in args[1:]]
+        if len(vals) != 1:
+            raise self.err(f"BAS(#{cmd}, value) takes one value", line, file)
+        v = vals[0]
+        _num(v, f"BAS(#{cmd})", self, line, file)
+        V = self.vars
+        if cmd == "INITMOV":
+            V["$VEL_AXIS"].value = [100] * 6
+            V["$ACC_AXIS"].value = [100] * 6
+            V["$APO"].value.update({"CPTP": 100, "CDIS": 10.0})
+            V["$VEL"].value.update({"CP": 2.0, "ORI1": VEL_ORI_DEFAULT, "ORI2": VEL_ORI_DEFAULT})
+            V["$ACC"].value.update({"CP": ACC_CP_MAX})
+            return None
+        if cmd in ("PTP_PARAMS", "VEL_PTP", "ACC_PTP"):
+            pct = _round_int(v)
+            if not 1 <= pct <= 100:
+                raise self.err(f"BAS(#{cmd}, {v:g}) is outside 1..100 %", line, file)
+            if cmd in ("PTP_PARAMS", "VEL_PTP"):
+                V["$VEL_AXIS"].value = [pct] * 6
+            if cmd == "ACC_PTP":
+                V["$ACC_AXIS"].value = [pct] * 6
+            if cmd == "PTP_PARAMS":
+                pd = V["PDAT_ACT"].value
+                acc = _round_int(pd.get("ACC", 100.0))
+                if not 1 <= acc <= 100:
+                    raise self.err(f"PDAT_ACT.ACC {acc} is outside 1..100 %", line, file)
+                V["$ACC_AXIS"].value = [acc] * 6
+                V["$APO"].value["CPTP"] = _round_int(pd.get("APO_DIST", 100.0))
+            return None
+        if cmd in ("CP_PARAMS", "VEL_CP"):
+            if not 0 < v <= 2.0:
+                raise self.err(f"BAS(#{cmd}, {v:g}) needs a CP speed in (0, 2] m/s", line, file)
+            V["$VEL"].value["CP"] = float(v)
+            if cmd == "CP_PARAMS":
+                ld = V["LDAT_ACT"].value
+                acc = float(ld.get("ACC", 100.0))
+                if not 0 < acc <= 100:
+                    raise self.err(f"LDAT_ACT.ACC {acc:g} is outside 1..100 %", line, file)
+                V["$ACC"].value["CP"] = ACC_CP_MAX * acc / 100.0
+                V["$APO"].value["CDIS"] = float(ld.get("APO_DIST", 10.0))
+            return None
+        if cmd == "ACC_CP":
+            if not 0 < v <= 100:
+                raise self.err(f"BAS(#ACC_CP, {v:g}) is outside 1..100 %", line, file)
+            V["$ACC"].value["CP"] = ACC_CP_MAX * v / 100.0
+            return None
+        raise self.err(f"BAS(#{cmd}, ...) is outside the subset this replay models", line, file)
+
+    def rsi(self, name, args, line, file):
+        known = {"ST_MONITOR", "ST_ACTAXIS", "ST_ACTPOS", "ST_SETPARAM", "ST_NEWLINK", "ST_ON", "ST_OFF",
+                 "ST_ON1"}
+        if name not in known:
+            raise self.err(f"{name} is outside the RSI calls this replay models ({', '.join(sorted(known))})",
+                           line, file)
+        if name in ("ST_MONITOR", "ST_ACTAXIS", "ST_ACTPOS"):
+            if not args or args[0][0] != "ref":
+                raise self.err(f"{name} needs a handle variable as its first argument", line, file)
+            for a in args[1:]:
+                self.eval(a, line, file)
+            self.handles += 1
+            self.assign(args[0], self.handles, line, file)
+        else:
+            for a in args:
+                self.eval(a, line, file)
+        if name in ("ST_ON", "ST_ON1"):
+            self.ctrl.rsi(True)
+        elif name == "ST_OFF":
+            self.ctrl.rsi(False)
+        return Enum("RSIOK")
+
+    # motions ---------------------------------------------------------------------------------
+    def _frame(self, name):
+        from kr5lib import kuka
+        f = self.vars[name].value
+        return kuka.pose_to_matrix(np.array([float(f.get(c, 0.0)) for c in _COMPONENTS["FRAME"]]))
+
+    def _pos_act(self):
+        from kr5lib import kuka
+        T = np.linalg.inv(self._frame("$BASE")) @ kuka.forward_matrix(self.current) @ self._frame("$TOOL")
+        p = kuka.matrix_to_pose(T)
+        S, Tn = kuka.status_turn(self.current)
+        return Struct("E6POS", dict(zip(_COMPONENTS["E6POS"], list(map(float, p)) + [int(S), int(Tn)] + [0.0] * 6)))
+
+    def _target_axes(self, val, line, file, what):
+        from kr5lib import kuka
+        if not isinstance(val, Struct):
+            raise self.err(f"{what} needs a point (AXIS, E6AXIS, POS, E6POS or FRAME), got {val!r}", line, file)
+        keys = set(val)
+        if keys & {"A1", "A2", "A3", "A4", "A5", "A6"} and not keys & {"X", "Y", "Z"}:
+            if self.current is None and not {"A1", "A2", "A3", "A4", "A5", "A6"} <= keys:
+                raise self.err(f"the first motion needs all six axes (the position is unknown)", line, file)
+            axes = np.array([float(val[c]) if c in val else self.current[i]
+                             for i, c in enumerate(_COMPONENTS["AXIS"])])
+            for a in axes:
+                if not math.isfinite(a):
+                    raise self.err(f"{what} has an axis value that is not a finite number", line, file)
+        elif keys & {"X", "Y", "Z", "A", "B", "C"}:
+            if self.current is None and not {"X", "Y", "Z", "A", "B", "C"} <= keys:
+                raise self.err("the first motion to a pose needs X, Y, Z, A, B and C", line, file)
+            cur = self._pos_act() if self.current is not None else {}
+            pose = np.array([float(val[c]) if c in val else float(cur[c]) for c in _COMPONENTS["FRAME"]])
+            flange = self._frame("$BASE") @ kuka.pose_to_matrix(pose) @ np.linalg.inv(self._frame("$TOOL"))
+            S = val.get("S")
+            T = val.get("T")
+            try:
+                sols = kuka.inverse(kuka.matrix_to_pose(flange), status=S, turn=T,
+                                    near=self.current if self.current is not None else None)
+            except kuka.KinematicsError as exc:
+                raise self.err(f"{what} {pose.round(3).tolist()}: {exc}", line, file) from None
+            if len(sols) == 0:
+                raise self.err(f"{what}: the pose {pose.round(3).tolist()} has no solution within the axis limits",
+                               line, file)
+            axes = sols[0] if self.current is None else kuka.closest(sols, self.current)
+        else:
+            raise self.err(f"{what} needs a point with axes A1..A6 or a pose X..C, got components "
+                           f"{sorted(keys)}", line, file)
+        bad = kuka.limit_violations(axes)
+        if bad:
+            i, v, lo, hi = bad[0]
+            raise self.err(f"{what}: A{i + 1} = {v:g} deg is beyond its limit {lo:g} .. {hi:g} deg "
+                           "(software limit switch)", line, file)
+        return axes
+
+    def motion_ptp(self, val, approx, line, file):
+        axes = self._target_axes(val, line, file, "PTP")
+        if self.current is None:
+            self.ctrl.start = axes.copy()
+            self.current = axes.copy()
+        vel = list(self.vars["$VEL_AXIS"].value)
+        acc = list(self.vars["$ACC_AXIS"].value)
+        self.ctrl.ptp(axes, vel, acc, "C_PTP" in approx, self.vars["$APO"].value["CPTP"], line)
+        self.current = axes.copy()
+
+    def motion_cp(self, st, file):
+        from kr5lib import kuka, trajectory
+        from . import geometry
+        line = st.line
+        kind = st.kind.upper()
+        if self.current is None:
+            raise self.err(f"{kind} cannot be the first motion: the controller needs a PTP first (BCO run)",
+                           line, file)
+        if kind == "LIN":
+            target, approx = st.parts
+            aux = None
+        else:
+            aux_e, target, approx = st.parts
+            aux = self.eval(aux_e, line, file)
+        tval = self.eval(target, line, file)
+        end_axes = self._target_axes(tval, line, file, kind)
+        base, tool = self._frame("$BASE"), self._frame("$TOOL")
+        inv_base, inv_tool = np.linalg.inv(base), np.linalg.inv(tool)
+        start_axes = self.current.copy()
+        T0 = inv_base @ kuka.forward_matrix(start_axes) @ tool
+        T1 = inv_base @ kuka.forward_matrix(end_axes) @ tool
+        if aux is not None:
+            if not isinstance(aux, Struct) or not {"X", "Y", "Z"} <= set(aux):
+                raise self.err("CIRC needs an auxiliary point with X, Y, Z", line, file)
+            Ta = kuka.pose_to_matrix(np.array([float(aux.get(c, 0.0)) for c in _COMPONENTS["FRAME"]]))
+            try:
+                length = geometry.path_length_mm("CIRC", T0, T1, Ta)
+            except ValueError as exc:
+                raise self.err(str(exc), line, file) from None
+
+            def frames(s, T0=T0, Ta=Ta, T1=T1):
+                return base @ geometry.circ_frames(T0, Ta, T1, s) @ inv_tool
+        else:
+            length = geometry.path_length_mm("LIN", T0, T1)
+
+            def frames(s, T0=T0, T1=T1):
+                return base @ geometry.lin_frames(T0, T1, s) @ inv_tool
+        ori = geometry.orientation_angle_deg(T0, T1)
+        v = float(self.vars["$VEL"].value["CP"]) * 1000.0
+        a = float(self.vars["$ACC"].value["CP"]) * 1000.0
+        vo = float(self.vars["$VEL"].value["ORI1"])
+        ao = float(self.vars["$ACC"].value["ORI1"])
+        d1, r1 = trajectory.trapezoid_timing(length, v, a)
+        d2, r2 = trajectory.trapezoid_timing(ori, vo, ao)
+        duration, ramp = (d1, r1) if d1 >= d2 else (d2, r2)
+        # check the path on a fine grid, as the controller would stop at a limit
+        s = np.linspace(0.0, 1.0, 65)
+        axes = geometry.frames_to_axes(frames(s), start_axes)
+        for k, row in enumerate(axes):
+            if np.isnan(row).any():
+                raise self.err(f"{kind} leaves the robot's reach {100 * s[k]:.0f} % along the path", line, file)
+            bad = kuka.limit_violations(row)
+            if bad:
+                i, val, lo, hi = bad[0]
+                raise self.err(f"{kind} takes A{i + 1} to {val:.1f} deg, beyond its limit {lo:g} .. {hi:g} deg, "
+                               f"{100 * s[k]:.0f} % along the path", line, file)
+        if duration > 0:
+            speed = np.abs(np.diff(axes, axis=0)).max(axis=0) / (duration / 64) / 1.0
+            over = speed > _vmax() * 1.5
+            if over.any():
+                i = int(np.argmax(speed / _vmax()))
+                self.ctrl.warnings.append(f"{os.path.basename(file)}:{line}: {kind} needs A{i + 1} at about "
+                                          f"{speed[i]:.0f} deg/s, more than its {_vmax()[i]:g} deg/s")
+        self.ctrl.cp(kind, (frames, start_axes), None, axes, duration, ramp, "C_DIS" in approx, line, v)
+        self.current = axes[-1].copy()
+
+
+def _round_int(v):
+    if isinstance(v, bool):
+        return int(v)
+    if isinstance(v, int):
+        return v
+    return int(math.floor(abs(v) + 0.5)) * (1 if v >= 0 else -1)
+
+
+def _num(v, what, interp, line, file):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise interp.err(f"{what} needs numbers, got {v!r}", line, file)
+    if isinstance(v, float) and not math.isfinite(v):
+        raise interp.err(f"{what}: value is not a finite number", line, file)
+
+
+def _convert(typ, value, name, interp, line, file, old=None):
+    if typ == "INT":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise interp.err(f"{name} is an INT, got {value!r}", line, file)
+        if isinstance(value, float) and not math.isfinite(value):
+            raise interp.err(f"{name}: value is not a finite number", line, file)
+        return _round_int(value)
+    if typ == "REAL":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise interp.err(f"{name} is a REAL, got {value!r}", line, file)
+        return float(value)
+    if typ == "BOOL":
+        if not isinstance(value, bool):
+            raise interp.err(f"{name} is a BOOL, got {value!r}", line, file)
+        return value
+    if typ == "RSIERR":
+        if not isinstance(value, Enum):
+            raise interp.err(f"{name} is an RSIERR, got {value!r}", line, file)
+        return value
+    if typ in _COMPONENTS:
+        if not isinstance(value, Struct):
+            raise interp.err(f"{name} is a {typ}, got {value!r}", line, file)
+        out = Struct(typ, old if isinstance(old, Struct) else {})
+        for comp, v in value.items():
+            if comp not in _COMPONENTS[typ]:
+                if typ in ("E6AXIS", "AXIS", "FRAME", "E6POS", "POS"):
+                    # a compatible aggregate: AXIS into E6AXIS takes A1..A6, E6POS into FRAME X..C ...
+                    if value.type is not None:
+                        continue
+                raise interp.err(f"{typ} has no component {comp} (it has {', '.join(_COMPONENTS[typ])})",
+                                 line, file)
+            out[comp] = _component(comp, v, f"{name}.{comp}", interp, line, file)
+        return out
+    raise interp.err(f"type {typ} is outside the subset this replay models", line, file)
+
+
+def _component(comp, v, name, interp, line, file):
+    if isinstance(v, (Enum, str, Struct)) and not isinstance(v, bool):
+        return v
+    if comp in _INT_COMPONENTS:
+        return _convert("INT", v, name, interp, line, file)
+    if isinstance(v, bool):
+        return v
+    return _convert("REAL", v, name, interp, line, file)
+
+
+# ---------------------------------------------------------------------------------------------
+
+def replay_text(src_text, dat_text=None, src_file="NAME.src", dat_file="NAME.dat", start_axes=None):
+    """Replay KRL given as text; see :func:`replay`."""
+    src = kp.parse_module(src_text, src_file)
+    if src.kind != "DEF":
+        raise KrlError(f"{src_file} is a data list (DEFDAT), not a program", Where(src_file, 1))
+    dat = None
+    if dat_text is not None:
+        dat = kp.parse_module(dat_text, dat_file)
+        if dat.kind != "DEFDAT":
+            raise KrlError("the data file must hold a DEFDAT", Where(dat_file, 1))
+        if dat.name != src.name:
+            raise KrlError(f"DEFDAT {dat.name} does not belong to DEF {src.name} (the names must be equal)",
+                           Where(dat_file, 1))
+    interp = _Interp(src, dat, start_axes)
+    interp.run_block(src.body, src_file)
+    return _sample(interp, src_file)
+
+
+def replay(src_path, start_axes=None):
+    """Read NAME.src and the NAME.dat beside it, run them through the controller model: a :class:`Log`.
+
+    ``start_axes`` (deg) is where the robot stands when the program starts; by default the
+    program's first motion decides it (the BCO run brings the robot there first, not logged).
+    Every error is a :class:`KrlError` ``FILE:LINE: what is wrong``.
+    """
+    src_path = os.fspath(src_path)
+    src_file = os.path.basename(src_path)
+    src_text = _read(src_path, src_file)
+    stem, _ = os.path.splitext(src_path)
+    dat_path = None
+    folder = os.path.dirname(src_path) or "."
+    for cand in os.listdir(folder):
+        c_stem, c_ext = os.path.splitext(cand)
+        if c_ext.lower() == ".dat" and c_stem.lower() == os.path.basename(stem).lower():
+            dat_path = os.path.join(folder, cand)
+    dat_text = _read(dat_path, os.path.basename(dat_path)) if dat_path else None
+    return replay_text(src_text, dat_text, src_file, os.path.basename(dat_path) if dat_path else "NAME.dat",
+                       start_axes)
+
+
+def _read(path, shown):
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read()
+    except OSError as exc:
+        raise KrlError(f"cannot read the file: {exc.strerror}", Where(shown, 0)) from None
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        try:
+            return raw.decode("cp1252")
+        except UnicodeDecodeError as exc:
+            line = raw[:exc.start].count(b"\n") + 1
+            raise KrlError("the bytes here are not text", Where(shown, line)) from None
+
+
+def _sample(interp, file):
+    from kr5lib import kuka
+    ctrl = interp.ctrl
+    start = getattr(ctrl, "start", None)
+    if start is None:
+        start = interp.current if interp.current is not None else np.asarray(kuka.HOME, float)
+    blocks, t_end, marks, targets = ctrl.plan(start)
+    n = int(math.floor(t_end / IPO_CYCLE_S + 1e-9)) + 2
+    t = np.arange(n) * IPO_CYCLE_S
+    axes = np.empty((n, 6))
+    vel = np.zeros((n, 6))
+    line = np.zeros(n, dtype=int)
+    axes[:] = np.asarray(start, float)
+    if blocks:
+        starts = np.array([b[0] for b in blocks])
+        which = np.searchsorted(starts, t, side="right") - 1
+        last_q = np.asarray(start, float)
+        for k, (t0, t1, sampler, ln) in enumerate(blocks):
+            sel = which == k
+            if k == len(blocks) - 1:
+                sel = which >= k
+            if sel.any():
+                tr = np.minimum(t[sel] - t0, t1 - t0)
+                q, qd = sampler(tr)
+                axes[sel] = q
+                vel[sel] = qd
+                line[sel] = ln
+        del last_q
+        after = t >= t_end
+        if blocks:
+            q_end, _ = blocks[-1][2](np.array([blocks[-1][1] - blocks[-1][0]]))
+            axes[after] = q_end[0]
+            vel[after] = 0.0
+            line[after] = 0
+    # velocity of CP blocks: differences of the samples (the model has no analytic one)
+    nanv = np.isnan(vel).any(axis=1)
+    if nanv.any():
+        g = np.gradient(axes, IPO_CYCLE_S, axis=0)
+        vel[nanv] = g[nanv]
+    # the TCP pose in $BASE with $TOOL as at the end (the log reports one tool)
+    T = kuka.forward_matrix(axes)
+    Tb = np.linalg.inv(interp._frame("$BASE"))
+    Tt = interp._frame("$TOOL")
+    pose = kuka.matrix_to_pose(Tb @ T @ Tt)
+    rsi = np.zeros(n, bool)
+    if ctrl.events:
+        state = False
+        edges = []
+        for idx, on in ctrl.events:
+            edges.append((marks.get(idx, t_end), on))
+        cur = np.zeros(n, bool)
+        for k, (te, on) in enumerate(edges):
+            nxt = edges[k + 1][0] if k + 1 < len(edges) else np.inf
+            if on:
+                cur |= (t >= te - 1e-12) & (t < nxt - 1e-12)
+        rsi = cur
+        del state
+    log = Log(t, axes, vel, pose, line, rsi, targets, ctrl.warnings, file)
+    log._end = t_end
+    return log
