@@ -51,6 +51,7 @@ import html as html_lib
 import json
 import os
 import secrets
+from collections import namedtuple
 from pathlib import Path
 
 import numpy as np
@@ -58,7 +59,8 @@ import umsgpack
 
 from kr5lib import model
 
-__all__ = ["View", "show", "solutions", "jog", "simulate", "viewer_script", "HOME_DEG"]
+__all__ = ["View", "show", "solutions", "jog", "simulate", "sample_moves", "PTP", "LIN", "CIRC",
+           "Motion", "viewer_script", "reset_page", "HOME_DEG"]
 
 HOME_DEG = np.array([0.0, -90.0, 90.0, 0.0, 0.0, 0.0])
 _ROOT = "/meshcat"
@@ -335,7 +337,7 @@ class View:
         for axis, (rgb, M) in placements.items():
             self._set_object(f"{path}/{axis}", _object(f"{path}/{axis}", cyl, _phong(rgb), matrix=M))
         if label:
-            self._label(f"{path}/label", label, (s * 0.15, s * 0.15, s * 0.15), 0.4 * s + 0.03)
+            self._label(f"{path}/label", label, (s * 0.2, s * 0.2, s * 0.25), 0.6 * s + 0.08)
 
     def _label(self, path, text, at_m, size_m):
         tex = {"uuid": _uuid(path, "tex"), "type": "_text", "text": str(text), "font_size": 96,
@@ -511,24 +513,107 @@ class View:
 
         self._sinks.append(push)
 
-    def serve(self, open_browser=False):
-        """Mirror the view on a meshcat server (a separate tab at the returned URL).
+    def serve(self):
+        """Mirror the view on a live meshcat server; returns its URL (open it in a browser tab).
 
-        The server is a child process that exits with this Python process, even
-        if it is killed (PR_SET_PDEATHSIG on Linux plus a parent-pid watchdog).
+        Every later call on the view goes to the server at once. The server is a
+        child process that cannot outlive this Python process (see `Server`);
+        `view.server.stop()` ends it earlier.
         """
-        from kr5lib import _viewer_server
+        if getattr(self, "server", None) is None or not self.server.alive():
+            self.server = Server()
+            self._sinks.append(self.server.send)
+        self.server.send([(None, packed) for packed in self._cmds.values()])
+        return self.server.web_url
 
-        server = _viewer_server.start()
-        for packed in self._cmds.values():
-            server.send_packed(umsgpack.unpackb(packed), packed)
-        self._sinks.append(server.send_packed)
-        self.server = server
-        if open_browser:
-            import webbrowser
+    def iframe(self, height=None):
+        """The live server's page in a notebook output (blank once the kernel is gone:
+        use the view itself, `show()`, for anything that must survive an export)."""
+        from IPython.display import HTML
 
-            webbrowser.open(server.web_url, new=2)
-        return server.web_url
+        url = self.serve()
+        return HTML(f'<iframe src="{url}" style="width:100%;height:{height or self.height}px;border:0"></iframe>')
+
+
+# A meshcat server that cannot outlive its parent: the child asks the kernel to kill it when
+# the parent dies (PR_SET_PDEATHSIG, Linux) and also watches the parent's pid, because nbval
+# kills kernels outright and an atexit hook never runs then.
+_SERVER_MAIN = r"""
+import os, sys, threading, time
+parent = int(sys.argv[1])
+def watch():
+    while True:
+        if os.getppid() != parent:
+            os._exit(0)
+        time.sleep(0.25)
+threading.Thread(target=watch, daemon=True).start()
+sys.argv = ["meshcat-server"]
+from meshcat.servers.zmqserver import main
+main()
+"""
+
+
+def _die_with_parent():
+    """preexec_fn: SIGKILL this child when the process that started it dies (Linux)."""
+    try:
+        import ctypes
+        import signal
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        PR_SET_PDEATHSIG = 1
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass     # not Linux: the pid watchdog still ends the server
+
+
+class Server:
+    """A live meshcat server process for View.serve(); pid, zmq_url and web_url."""
+
+    def __init__(self, timeout_s=20.0):
+        import subprocess
+        import sys
+        import time
+
+        import zmq
+
+        self.proc = subprocess.Popen([sys.executable, "-u", "-c", _SERVER_MAIN, str(os.getpid())],
+                                     stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                                     preexec_fn=_die_with_parent if os.name == "posix" else None)
+        self.pid = self.proc.pid
+        self.zmq_url = self.web_url = None
+        deadline = time.monotonic() + timeout_s
+        while self.web_url is None:
+            line = self.proc.stdout.readline().decode("utf-8", "replace").strip()
+            if not line and self.proc.poll() is not None:
+                raise RuntimeError(f"the meshcat server exited at start (code {self.proc.returncode})")
+            if line.startswith("zmq_url="):
+                self.zmq_url = line.split("=", 1)[1]
+            elif line.startswith("web_url="):
+                self.web_url = line.split("=", 1)[1]
+            if time.monotonic() > deadline:
+                self.stop()
+                raise RuntimeError(f"the meshcat server did not start within {timeout_s} s")
+        self.proc.stdout.close()
+        self._socket = zmq.Context.instance().socket(zmq.REQ)
+        self._socket.connect(self.zmq_url)
+
+    def alive(self):
+        return self.proc.poll() is None
+
+    def send(self, batch):
+        """Forward packed meshcat commands [(cmd or None, packed), ...] to the server."""
+        if not self.alive():
+            return
+        for _, packed in batch:
+            cmd = umsgpack.unpackb(packed)
+            self._socket.send_multipart([cmd["type"].encode(), cmd.get("path", "").encode(), packed])
+            self._socket.recv()
+
+    def stop(self):
+        """End the server process now."""
+        if self.proc.poll() is None:
+            self.proc.kill()
+        self.proc.wait()
 
 
 _BOOT_JS = r"""(function(){
@@ -751,24 +836,158 @@ def jog(axes_deg=HOME_DEG, view=None, name="kr5", height=420):
     return view, box
 
 
-def simulate(moves, start_deg=HOME_DEG, view=None, name="kr5", dt_s=0.04, display=True, **kw):
-    """Animate a program of moves (PTP/LIN/CIRC with their profiles) from start_deg.
+# --- kinematic simulation of a program of moves -------------------------------------------------
 
-    The moves are sampled by kr5lib.trajectory (see its `sample_program`); the
-    animation shows the robot, its flange trace and red rings where an axis
-    leaves its range. Returns (view, samples).
+class PTP(namedtuple("PTP", "axes_deg vel_pct acc_pct profile")):
+    """A joint move to axes_deg (deg) at vel_pct / acc_pct of the axis maxima (Table 4.1).
+
+    profile "trapezoid" is the controller's synchronised PTP (kr5lib.trajectory.ptp_sync);
+    any other name of trajectory.PROFILES (e.g. "cycloid", eq. 2.3) runs every axis on that
+    profile over the shortest common duration within the limits (trajectory.min_duration).
     """
+    def __new__(cls, axes_deg, vel_pct=100.0, acc_pct=100.0, profile="trapezoid"):
+        return super().__new__(cls, np.asarray(axes_deg, float), float(vel_pct), float(acc_pct), profile)
+
+
+class LIN(namedtuple("LIN", "pose_mm speed_mm_s profile")):
+    """A straight-line move of the flange to pose_mm (X, Y, Z mm, A, B, C deg) with the path
+    parameter on `profile` (trajectory.PROFILES), peaking at speed_mm_s."""
+    def __new__(cls, pose_mm, speed_mm_s=250.0, profile="trapezoid"):
+        return super().__new__(cls, np.asarray(pose_mm, float), float(speed_mm_s), profile)
+
+
+class CIRC(namedtuple("CIRC", "aux_pose_mm pose_mm speed_mm_s profile")):
+    """A circular move through aux_pose_mm to pose_mm (trajectory.circ), peaking at speed_mm_s."""
+    def __new__(cls, aux_pose_mm, pose_mm, speed_mm_s=250.0, profile="trapezoid"):
+        return super().__new__(cls, np.asarray(aux_pose_mm, float), np.asarray(pose_mm, float),
+                               float(speed_mm_s), profile)
+
+
+class Motion(namedtuple("Motion", "t axes_deg flange_mm segments problems")):
+    """A sampled program: t (N,) s, axes_deg (N, 6), flange_mm (N, 3), segments: list of
+    (kind, t_start, t_end), problems: trajectory.Violation list (times in program seconds)."""
+
+    @property
+    def ok(self):
+        return not self.problems
+
+
+_ORI_DEG_S = 90.0       # orientation speed used to time a LIN/CIRC that mostly turns the flange
+
+
+def _peak_speed_factor(profile):
+    """Peak of ds/dt for a unit move in unit time on a trajectory profile (sampled)."""
     from kr5lib import trajectory
 
-    samples = trajectory.sample_program(moves, start_deg, dt_s=dt_s, **kw)
-    t, q = samples["t"], samples["axes_deg"]
+    if profile not in trajectory.PROFILES:
+        raise ValueError(f"unknown profile {profile!r}; known: {', '.join(trajectory.PROFILES)}")
+    tau = np.linspace(0.0, 1.0, 2001)
+    return float(np.max(np.abs(trajectory.PROFILES[profile](0.0, 1.0, 1.0, tau).qd)))
+
+
+def _grid(duration, dt_s):
+    n = max(int(np.ceil(duration / dt_s)), 1)
+    return np.linspace(0.0, duration, n + 1)
+
+
+def sample_moves(moves, start_deg=HOME_DEG, dt_s=0.02):
+    """Sample a program of PTP / LIN / CIRC moves from start_deg: a Motion.
+
+    Joint moves come from kr5lib.trajectory (ptp_sync, or a named profile timed by
+    min_duration); Cartesian moves from trajectory.lin / circ turned into axes on one
+    branch by trajectory.path_axes. Every problem on the way (range and speed of Table
+    4.1, unreachable poses, singularities, branch jumps) is listed with its time; samples
+    that have no axes hold the last reachable ones so the animation goes on.
+
+    Example:
+        >>> m = sample_moves([PTP([30, -90, 90, 0, 45, 0], vel_pct=50)])
+        >>> m.axes_deg[-1].tolist(), m.ok
+        ([30.0, -90.0, 90.0, 0.0, 45.0, 0.0], True)
+    """
+    from kr5lib import kuka, trajectory
+
+    q = np.asarray(start_deg, float).reshape(6)
+    t_all, q_all, segments, problems = [np.zeros(1)], [q[None]], [], []
+    t0 = 0.0
+    for k, move in enumerate(moves):
+        where = f"move {k + 1} ({type(move).__name__})"
+        if isinstance(move, PTP):
+            q1 = move.axes_deg.reshape(6)
+            if move.profile == "trapezoid":
+                T = trajectory.ptp_timing(q, q1, move.vel_pct, move.acc_pct).duration
+                tt = _grid(T, dt_s)
+                qq = trajectory.ptp_sync(q, q1, tt, move.vel_pct, move.acc_pct).q
+            else:
+                if move.profile not in trajectory.PROFILES:
+                    raise ValueError(f"{where}: unknown profile {move.profile!r}")
+                T = float(np.max(trajectory.min_duration(move.profile, q, q1, move.vel_pct, move.acc_pct)))
+                tt = _grid(T, dt_s)
+                qq = trajectory.PROFILES[move.profile](q, q1, max(T, 1e-9), tt).q
+        elif isinstance(move, (LIN, CIRC)):
+            P0 = kuka.forward_matrix(q)
+            P1 = kuka.pose_to_matrix(move.pose_mm)
+            length = np.linalg.norm(P1[:3, 3] - P0[:3, 3])
+            if isinstance(move, CIRC):
+                c = trajectory.circle_through(P0[:3, 3], kuka.pose_to_matrix(move.aux_pose_mm)[:3, 3], P1[:3, 3])
+                length = c.radius * c.angle
+            R = P0[:3, :3].T @ P1[:3, :3]
+            turn_deg = np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1)))
+            if move.speed_mm_s <= 0:
+                raise ValueError(f"{where}: speed_mm_s must be > 0, got {move.speed_mm_s}")
+            T = max(length / move.speed_mm_s, turn_deg / _ORI_DEG_S, 0.05) * _peak_speed_factor(move.profile)
+            tt = _grid(T, dt_s)
+            s = np.clip(trajectory.PROFILES[move.profile](0.0, 1.0, T, tt).q, 0.0, 1.0)
+            frames = (trajectory.lin(P0, P1, s) if isinstance(move, LIN)
+                      else trajectory.circ(P0, kuka.pose_to_matrix(move.aux_pose_mm), P1, s))
+            path = trajectory.path_axes(frames, q, t=tt + t0)
+            problems += [v for v in path.problems if v.kind not in ("range", "speed", "acceleration")]
+            qq = path.axes.copy()
+            bad = np.isnan(qq).any(1)
+            if bad.any():
+                idx = np.maximum.accumulate(np.where(~bad, np.arange(len(qq)), 0))
+                qq = qq[idx]
+        else:
+            raise TypeError(f"{where}: a move is viz.PTP, viz.LIN or viz.CIRC, got {move!r}")
+        segments.append((type(move).__name__, t0, t0 + float(tt[-1])))
+        t_all.append(tt[1:] + t0)
+        q_all.append(qq[1:])
+        t0 += float(tt[-1])
+        q = qq[-1]
+    t = np.concatenate(t_all)
+    axes = np.concatenate(q_all)
+    problems += [v for v in trajectory.check_limits(t, axes) if v.kind in ("range", "speed")]
+    problems.sort(key=lambda v: v.t_start)
+    flange = model.flange_matrix(axes)[:, :3, 3]
+    return Motion(t, axes, flange, segments, problems)
+
+
+def simulate(moves, start_deg=HOME_DEG, view=None, name="kr5", dt_s=0.02, display=True, targets=True):
+    """Animate a program of moves (viz.PTP / LIN / CIRC) from start_deg: (view, motion).
+
+    The view shows the robot playing the motion (play controls under "Animations"
+    in the viewer's panel), the flange trace and red rings on any axis while it is
+    out of its range; the Motion lists the problems found on the way.
+
+    Example:
+        >>> view, m = simulate([PTP([30, -90, 90, 0, 45, 0])], display=False)
+        >>> round(float(m.t[-1]), 3) > 0
+        True
+    """
+    motion = sample_moves(moves, start_deg, dt_s)
     if view is None:
         view = View()
-    view.robot(q[0], name=name)
-    view.animate(t, q, name=name)
+    if name not in view._robots:
+        view.robot(motion.axes_deg[0], name=name)
+    view.animate(motion.t, motion.axes_deg, name=name, trace=True)
+    if targets:
+        from kr5lib import kuka
+
+        for k, move in enumerate(moves):
+            pose = move.pose_mm if isinstance(move, (LIN, CIRC)) else kuka.forward(move.axes_deg)
+            view._triad(f"/{name}_targets/P{k + 1}", _pose_matrix_mm(pose), f"P{k + 1}", 90.0)
     if display and _in_kernel():
         view.show()
-    return view, samples
+    return view, motion
 
 
 def _in_kernel():
