@@ -122,7 +122,7 @@ def _abc(r00, r01, r02, r10, r11, r12, r20, r21, r22):
     # Ry(-B) Rz(-A) R = Rx(C)
     q21 = sb * (ca * r01 + sa * r11) + cbb * r21
     q22 = sb * (ca * r02 + sa * r12) + cbb * r22
-    c = np.arctan2(q21, q22)
+    c = np.where(lock, 0.0, np.arctan2(q21, q22))
     d = 180.0 / np.pi
     # atan2 gives [-180, 180]; -180 is reported as +180
     a, c = a * d, c * d
@@ -272,7 +272,7 @@ def status_turn(axes_deg):
     for a batch.
 
     >>> status_turn([0, -90, 90, 0, -30, -10])
-    (6, 34)
+    (6, 50)
     """
     ax = np.asarray(axes_deg, dtype=float)
     th = axes_to_dh(ax)
