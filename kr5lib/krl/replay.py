@@ -214,8 +214,10 @@ class Controller:
                 for k in range(i, j + 1):
                     mk = self.motions[k]
                     marks[k] = t
-                    blocks.append((t, t + mk["duration"], _cp_sampler(mk, continuous=(k > i, k < j)), mk["line"]))
-                    t += mk["duration"]
+                    flags = (k > i, k < j)
+                    _, dur = _path_fraction(0.0, mk["duration"] - mk["ramp"], mk["ramp"], not flags[0], not flags[1])
+                    blocks.append((t, t + dur, _cp_sampler(mk, continuous=flags), mk["line"]))
+                    t += dur
                     targets.append((t, mk["axes"][-1], k == j, mk["line"], 0.0))
                 q = self.motions[j]["axes"][-1]
                 i = j + 1
@@ -265,26 +267,42 @@ def _ptp_sampler(q0, q1, tm):
     return sample
 
 
+def _path_fraction(tr, cruise, ramp, ramp_in, ramp_out):
+    """Path fraction s(t) in [0, 1]: constant speed 1/cruise, with a linear speed ramp of
+    ``ramp`` s at the start (ramp_in) and/or at the end (ramp_out); returns (s, duration)."""
+    tr = np.asarray(tr, float)
+    if cruise <= 0:
+        return np.ones_like(tr), 0.0
+    vs = 1.0 / cruise
+    r = ramp if ramp > 0 else 0.0
+    d = cruise + r / 2.0 * (int(ramp_in) + int(ramp_out))
+
+    def up(t):      # distance covered from rest with the start ramp
+        t = np.clip(t, 0.0, None)
+        if not ramp_in or r == 0:
+            return vs * t
+        return np.where(t < r, vs * t * t / (2 * r), vs * (t - r / 2.0))
+
+    if not ramp_out or r == 0:
+        s_ = up(tr)
+    else:
+        # mirror the end ramp: s = 1 - (distance from the end)
+        tail = np.clip(d - tr, 0.0, None)
+        down = np.where(tail < r, vs * tail * tail / (2 * r), vs * (tail - r / 2.0))
+        s_ = np.where(tr <= d - r, up(tr), 1.0 - down)
+    return np.clip(s_, 0.0, 1.0), d
+
+
 def _cp_sampler(m, continuous):
-    from kr5lib import trajectory
     frames_fn, start_deg = m["frames"]
+    ramp_in, ramp_out = not continuous[0], not continuous[1]
+    cruise = m["duration"] - m["ramp"]
 
     def sample(tr):
-        tr = np.asarray(tr, float)
-        if m["duration"] == 0:
-            s = np.ones_like(tr)
-        elif continuous != (False, False):
-            # inside a C_DIS chain: constant path speed where it joins a neighbour
-            p = trajectory.trapezoid(0.0, 1.0, m["duration"], tr, ramp_time=m["ramp"])
-            s = p.q
-            if continuous[0] and continuous[1]:
-                s = np.clip(tr / m["duration"], 0, 1)
-        else:
-            s = trajectory.trapezoid(0.0, 1.0, m["duration"], tr, ramp_time=m["ramp"]).q
-        s = np.clip(np.asarray(s, float).reshape(-1), 0.0, 1.0)
+        s, _ = _path_fraction(tr, cruise, m["ramp"], ramp_in, ramp_out)
         from .geometry import frames_to_axes
-        axes = frames_to_axes(frames_fn(s), start_deg)
-        return axes, np.full((len(tr), 6), np.nan)
+        axes = frames_to_axes(frames_fn(np.asarray(s, float).reshape(-1)), start_deg)
+        return axes, np.full((len(np.atleast_1d(tr)), 6), np.nan)
     return sample
 
 
