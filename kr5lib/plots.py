@@ -23,6 +23,8 @@ QUANTITIES = (("q", "position", ""), ("qd", "velocity", "/s"), ("qdd", "accelera
 AXIS_NAMES = ("A1", "A2", "A3", "A4", "A5", "A6")
 _BAND = dict(color="tab:red", alpha=0.12, lw=0)
 _EDGE = dict(color="tab:red", ls="--", lw=1)
+_WIDTHS = (3.2, 2.6, 2.0, 3.2, 2.6, 2.0)
+_DASHES = ("-", "--", "-", (0, (1, 1)), "-.", "-")
 
 
 def limit_band(ax, lo=None, hi=None, label=None):
@@ -53,7 +55,8 @@ def shade_violations(ax, violations, axis=None, kinds=None):
             ax.axvline(t0, color="tab:red", lw=2, alpha=0.5)
         else:
             ax.axvspan(t0, t1, color="tab:red", alpha=0.25, lw=0)
-        ax.plot([v.t_worst], [v.value], "x", color="tab:red", ms=8, mew=2)
+        if v.kind not in ("jump", "shoulder singularity", "unreachable"):   # value in other units
+            ax.plot([v.t_worst], [v.value], "x", color="tab:red", ms=8, mew=2)
     return ax
 
 
@@ -131,7 +134,8 @@ def plot_all_axes(t, axes, field="q", title=None, ax=None, unit="deg"):
     else:
         fig = ax.figure
     for i in range(data.shape[1]):
-        ax.plot(t, data[:, i], label=AXIS_NAMES[i], lw=1.6)
+        # axes often move alike (Fig. 4.4): dashes and widths keep overlapping lines visible
+        ax.plot(t, data[:, i], label=AXIS_NAMES[i], lw=_WIDTHS[i % 6], ls=_DASHES[i % 6])
     ax.set_xlabel("time (s)")
     ax.set_ylabel(f"{name} ({unit}{per})")
     ax.grid(True, alpha=0.3)

@@ -211,7 +211,8 @@ def exponential(q0, qf, duration, t):
 
     In the spirit of the exponential profile of the seed's reference [11] (section 2.3), not
     that paper's formula: every derivative (velocity, acceleration, jerk ...) is zero at both
-    ends, at the price of a higher peak velocity (about 2.0 (qf-q0)/T, like the cycloid).
+    ends, at the price of a higher peak acceleration; its peak velocity is 2 (qf-q0)/T at T/2,
+    exactly the cycloid's.
 
     >>> exponential(0.0, 1.0, 1.0, [0.0, 0.5, 1.0]).q
     array([0. , 0.5, 1. ])
@@ -352,8 +353,8 @@ def peak_factors(profile):
     >>> peak_factors("cycloid")          # 2 d/T (eq. 4.6 at T/2) and 2 pi d/T^2
     (2.0, 6.283185307179586)
     """
-    if profile == "exponential" and profile not in _PEAKS:
-        _PEAKS["exponential"] = _shape_peaks(_exponential_shape)
+    if profile == "exponential" and profile not in _PEAKS:     # velocity exactly 2, at tau = 1/2
+        _PEAKS["exponential"] = (2.0, _shape_peaks(_exponential_shape)[1])
     if profile not in _PEAKS:
         raise ValueError(f"no fixed peak factors for profile {profile!r}; known: {sorted(_PEAKS)}"
                          " (time the ramp profiles with trapezoid_timing)")

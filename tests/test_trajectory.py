@@ -81,6 +81,17 @@ def test_cycloid_peak_velocity_is_2_d_over_T_at_half_time():
     assert p.qdd[0] == pytest.approx(0.0, abs=1e-12) and p.qdd[-1] == pytest.approx(0.0, abs=1e-9)
 
 
+@pytest.mark.parametrize("name, factor", [("cubic", 1.5), ("quintic", 15 / 8), ("cosine", np.pi / 2),
+                                          ("cycloid", 2.0), ("exponential", 2.0)])
+def test_peak_velocity_factors_hold_at_half_time(name, factor):
+    t = np.linspace(0, 2.0, 4001)
+    p = tr.PROFILES[name](0.0, 30.0, 2.0, t)
+    assert np.max(p.qd) == pytest.approx(factor * 30.0 / 2.0, rel=1e-9)
+    assert t[np.argmax(p.qd)] == pytest.approx(1.0)
+    assert tr.peak_factors(name)[0] == pytest.approx(factor)
+    assert tr.peak_factors(name)[1] == pytest.approx(np.max(np.abs(p.qdd)) * 4.0 / 30.0, rel=1e-6)
+
+
 def test_quintic_has_zero_boundary_accelerations_and_cubic_does_not():
     ends = np.array([0.0, 1.0])
     assert np.allclose(tr.quintic(0, 1, 1.0, ends).qdd, 0.0)
