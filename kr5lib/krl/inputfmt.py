@@ -58,8 +58,8 @@ _MAX_ABS = 1e7
 
 # keyword pair -> (counts allowed, description of the numbers, approximation suffix or None)
 COMMANDS = {
-    ("HOME", "AXIS"): ((6, 7), "6 axes (and the speed %)", None),
-    ("GO", "HOME"): ((0, 1), "nothing (or the speed %)", None),
+    ("HOME", "AXIS"): ((6, 7), "6 axes, optionally the speed %", None),
+    ("GO", "HOME"): ((0, 1), "nothing, optionally the speed %", None),
     ("TRAP", "AXIS"): ((7,), "6 axes and the speed %", "C_PTP"),
     ("PTP", "AXIS"): ((7,), "6 axes and the speed %", "C_PTP"),
     ("TRAP", "POS"): ((9,), "X Y Z A B C, S, T and the speed %", "C_PTP"),
