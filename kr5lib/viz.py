@@ -231,8 +231,9 @@ class View:
         return self
 
     # --- camera -------------------------------------------------------------------------------
-    def camera(self, position_mm=(2100, -1800, 1350), target_mm=(450, 0, 550)):
-        """Look from position_mm at target_mm (base frame, mm); the mouse orbits about the target.
+    def camera(self, position_mm=(2300, -1900, 1450), target_mm=(450, 0, 560), fov_deg=45.0):
+        """Look from position_mm at target_mm (base frame, mm) with a vertical field of view of
+        fov_deg; the mouse orbits about the target.
 
         Example:
             >>> View().camera((3000, 0, 1000), (0, 0, 600)).id.startswith("kr5v-")
@@ -243,6 +244,7 @@ class View:
         # The camera lives in meshcat's y-up frame: world (x, y, z) is (x, z, -y) there.
         self._set_property("/Cameras/default/rotated/<object>", "position",
                            [float(p[0]), float(p[2]), float(-p[1])])
+        self._set_property("/Cameras/default/rotated/<object>", "fov", float(fov_deg))
         return self
 
     # --- the robot ----------------------------------------------------------------------------

@@ -34,6 +34,9 @@ def screenshot(page, out_png=None, width=900, height=600, budget_ms=8000, timeou
 
     Raises RuntimeError with Chromium's stderr when no screenshot appears.
     """
+    if not available():
+        raise RuntimeError(f"{CHROMIUM} not found: the browser checks need Debian's chromium "
+                           "(.ci/run installs it; set CHROMIUM=/path/to/chromium otherwise)")
     url = str(page)
     if "://" not in url:
         url = Path(page).resolve().as_uri()

@@ -1,0 +1,406 @@
+"""kr5lib.viz: the recorded scene, static HTML, live pushes, animation, kinematic simulation,
+the robot on screen in headless Chromium, a notebook export that keeps its view, and no
+viewer process left after nbval kills its kernel."""
+import base64
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import nbformat
+import numpy as np
+import psutil
+import pytest
+import umsgpack
+from PIL import Image
+
+from kr5lib import kuka, model, trajectory, viz
+from tests import browser
+
+ROOT = Path(__file__).resolve().parents[1]
+HOME = [0.0, -90.0, 90.0, 0.0, 0.0, 0.0]
+
+
+def commands(view):
+    """The view's recorded meshcat commands, decoded."""
+    return [umsgpack.unpackb(p) for p in view._cmds.values()]
+
+
+def transform_of(view, path):
+    for c in commands(view):
+        if c["type"] == "set_transform" and c["path"] == "/meshcat" + path:
+            return np.array(c["matrix"]).reshape(4, 4).T
+    raise KeyError(path)
+
+
+def property_of(view, path, key):
+    for c in commands(view):
+        if c["type"] == "set_property" and c["path"] == "/meshcat" + path and c["property"] == key:
+            return c["value"]
+    raise KeyError((path, key))
+
+
+# --- the recorded scene ------------------------------------------------------------------------
+
+def test_robot_links_sit_at_the_link_frames_of_the_chain():
+    axes = [20.0, -70.0, 110.0, 30.0, -40.0, 60.0]
+    view = viz.View().robot(axes)
+    T = model.link_frames(axes)
+    for k, link in enumerate(model.LINK_NAMES):
+        assert np.allclose(transform_of(view, f"/kr5/{link}"), T[k], atol=1e-12), link
+
+
+def test_set_axes_moves_the_links_and_keeps_one_command_per_path():
+    view = viz.View().robot(HOME)
+    n = len(view._cmds)
+    view.set_axes([90, -90, 90, 0, 0, 0])
+    assert len(view._cmds) == n
+    flange_link = transform_of(view, "/kr5/mounting_flange")
+    assert np.allclose(flange_link[:3, 3], [0, -0.8, 1.12], atol=1e-9)   # A1 = 90 turns it to -y
+
+
+def test_offset_and_several_robots():
+    view = viz.View().robot(HOME, name="a").robot(HOME, name="b", offset_mm=(0, 1500, 0))
+    pa, pb = transform_of(view, "/a/wrist")[:3, 3], transform_of(view, "/b/wrist")[:3, 3]
+    assert np.allclose(pb - pa, [0, 1.5, 0])
+
+
+def test_axes_out_of_range_light_the_ring_of_that_joint_only():
+    view = viz.View().robot([170, -90, 90, 0, 0, 0])
+    rings = [property_of(view, f"/kr5/{model.LINK_NAMES[i + 1]}/limit", "visible") for i in range(6)]
+    assert rings == [True, False, False, False, False, False]
+    view.set_axes([0, -90, 90, 0, -135, 0])
+    rings = [property_of(view, f"/kr5/{model.LINK_NAMES[i + 1]}/limit", "visible") for i in range(6)]
+    assert rings == [False, False, False, False, True, False]
+
+
+def test_equal_scenes_give_equal_bytes():
+    a = viz.View().robot(HOME).target([800, 0, 1005, 0, 90, 0])
+    b = viz.View().robot(HOME).target([800, 0, 1005, 0, 90, 0])
+    assert list(a._cmds.values()) == list(b._cmds.values())
+    assert a.id != b.id
+
+
+def test_target_pose_and_matrix_agree_with_kuka():
+    pose = [700, 200, 900, 30, 40, 50]
+    view = viz.View().target(pose, name="goal")
+    T = kuka.pose_to_matrix(pose)
+    T[:3, 3] /= 1000
+    assert np.allclose(transform_of(view, "/goal"), T, atol=1e-12)
+
+
+def test_frames_need_one_label_each():
+    with pytest.raises(ValueError, match="2 frames but 1 labels"):
+        viz.View().frames([np.eye(4), np.eye(4)], ["0"])
+
+
+def test_bad_input_is_named():
+    view = viz.View().robot()
+    with pytest.raises(ValueError, match="6 axes A1..A6 in deg, got shape \\(5,\\)"):
+        view.set_axes([0, 0, 0, 0, 0])
+    with pytest.raises(KeyError, match="no robot named 'other'"):
+        view.set_axes(HOME, name="other")
+    with pytest.raises(ValueError, match="at least 2 finite points"):
+        view.trace([[0, 0, 0]])
+    with pytest.raises(ValueError, match="sample 2 is not finite"):
+        view.animate([0, 1, 2], [HOME, HOME, [np.nan] * 6])
+    with pytest.raises(ValueError, match="must not decrease"):
+        view.animate([0, 2, 1], [HOME, HOME, HOME])
+
+
+# --- HTML and its size -------------------------------------------------------------------------
+
+def test_viewer_script_goes_into_the_page_once_per_kernel_session():
+    viz.reset_page()
+    first = viz.View().robot()._repr_html_()
+    second = viz.View().robot()._repr_html_()
+    script = len(viz.viewer_script())
+    assert len(first) - len(second) == pytest.approx(script, abs=200)
+    viz.reset_page()
+    assert len(viz.View().robot()._repr_html_()) == pytest.approx(len(first), abs=200)
+
+
+def test_sizes_of_views():
+    robot = viz.View().robot()
+    assert robot.size_bytes() < 400_000                        # scene only: meshes, base64
+    assert robot.size_bytes(standalone=True) < 1_300_000       # with meshcat's 0.85 MB script
+    assert robot.html(standalone=True).count("MeshCat.Viewer(") >= 1
+
+
+def test_standalone_page_carries_every_command_once():
+    view = viz.View().robot().trace([[0, 0, 0], [100, 0, 0]])
+    page = view.html(standalone=True)
+    payload = json.loads(re.search(r"cmds = (\[.*?\]);", page).group(1))
+    assert [base64.b64decode(c) for c in payload] == list(view._cmds.values())
+
+
+# --- live pushes and sliders ----------------------------------------------------------------------
+
+def test_updates_reach_live_receivers_as_one_batch_per_move():
+    view = viz.View().robot()
+    batches = []
+    view._sinks.append(batches.append)
+    view.set_axes([10, -80, 100, 0, 20, 0])
+    assert len(batches) == 1
+    paths = [cmd["path"] for cmd, _ in batches[0] if cmd["type"] == "set_transform"]
+    assert paths == [f"/meshcat/kr5/{link}" for link in model.LINK_NAMES]
+
+
+def test_jog_sliders_move_the_robot():
+    view, box = viz.jog(HOME)
+    sliders = box.children[:6]
+    assert [s.description for s in sliders] == ["A1", "A2", "A3", "A4", "A5", "A6"]
+    assert [(s.min, s.max) for s in sliders] == [tuple(r) for r in kuka.LIMITS]
+    sliders[0].value = 45.0
+    expected = model.link_frames([45, -90, 90, 0, 0, 0])[7 - 1]
+    assert np.allclose(transform_of(view, "/kr5/mounting_flange"), expected, atol=1e-12)
+
+
+# --- animation and simulation ----------------------------------------------------------------------
+
+def test_animation_keys_follow_the_samples():
+    t = np.linspace(0, 2, 201)
+    q = np.asarray(HOME) + np.outer(t / 2, [160, 0, 0, 0, 0, 0])     # A1 ends at 160 > 155
+    view = viz.View().robot(HOME).animate(t, q, fps=25)
+    anim = [c for c in commands(view) if c["type"] == "set_animation"][0]
+    clips = {a["path"]: a["clip"] for a in anim["animations"]}
+    pos = clips["/meshcat/kr5/mounting_flange"]["tracks"][0]
+    assert pos["name"] == ".position" and len(pos["keys"]) == 51       # thinned to 25 per second
+    last = model.link_frames(q[-1])[6, :3, 3]
+    assert np.allclose(pos["keys"][-1]["value"], last) and pos["keys"][-1]["time"] == 2.0
+    ring = clips["/meshcat/kr5/column/limit"]["tracks"][0]
+    visible = [k["value"] for k in ring["keys"]]
+    assert visible[0] is False and visible[-1] is True
+    assert "/meshcat/kr5/link_arm/limit" not in clips                # A2 never leaves its range
+
+
+def test_quaternions_rebuild_the_rotations():
+    R = model.link_frames(np.random.default_rng(1).uniform(-100, 100, (50, 6)))[:, 5, :3, :3]
+    x, y, z, w = viz._quaternions(R).T
+    rebuilt = np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], -2)
+    assert np.allclose(rebuilt, R, atol=1e-12)
+
+
+def test_sample_moves_ptp_lin_circ():
+    start = np.array([0.0, -90, 90, 0, 90, 0])
+    P = kuka.forward(start)
+    moves = [viz.LIN(P + [0, 200, -200, 0, 0, 0], 300),
+             viz.CIRC(P + [150, 100, -200, 0, 0, 0], P + [0, 0, -200, 0, 0, 0], 200),
+             viz.PTP([30, -80, 100, 0, 60, 0], vel_pct=50, profile="cycloid"),
+             viz.PTP(start, vel_pct=80)]
+    m = viz.sample_moves(moves, start, dt_s=0.01)
+    assert m.ok, [p.message for p in m.problems]
+    assert [s[0] for s in m.segments] == ["LIN", "CIRC", "PTP", "PTP"]
+    assert np.all(np.diff(m.t) > 0)
+    assert np.allclose(m.axes_deg[-1], start)
+    # the flange follows the LIN segment's straight line
+    a, b = m.segments[0][1], m.segments[0][2]
+    on_lin = m.flange_mm[(m.t >= a) & (m.t <= b)]
+    d = np.cross(on_lin - P[:3], [0, 200, -200]) / np.linalg.norm([0, 200, -200])
+    assert np.abs(d).max() < 1e-6
+    # and the CIRC's circle
+    c = trajectory.circle_through(P[:3] + [0, 200, -200], P[:3] + [150, 100, -200], P[:3] + [0, 0, -200])
+    on_circ = m.flange_mm[(m.t >= m.segments[1][1]) & (m.t <= m.segments[1][2])]
+    assert np.abs(np.linalg.norm(on_circ - c.centre, axis=1) - c.radius).max() < 1e-6
+    # the synchronised PTP reaches its target with every axis at once
+    k = np.searchsorted(m.t, m.segments[2][2])
+    assert np.allclose(m.axes_deg[k], [30, -80, 100, 0, 60, 0])
+
+
+def test_sample_moves_reports_range_and_reach_with_times():
+    m = viz.sample_moves([viz.PTP([160, -90, 90, 0, 0, 0])], HOME)
+    assert [(p.kind, p.axis) for p in m.problems] == [("range", 0)]
+    assert "A1 is 160.000 deg, beyond its range limit +155 deg" in m.problems[0].message
+    start = np.array([0.0, -90, 90, 0, 90, 0])
+    far = kuka.forward(start) + [1500, 0, 0, 0, 0, 0]
+    m = viz.sample_moves([viz.LIN(far, 500)], start)
+    assert any(p.kind == "unreachable" for p in m.problems)
+    assert np.all(np.isfinite(m.axes_deg))                            # held, so it still animates
+
+
+def test_sample_moves_rejects_what_is_not_a_move():
+    with pytest.raises(TypeError, match="move 2 .*viz.PTP, viz.LIN or viz.CIRC"):
+        viz.sample_moves([viz.PTP(HOME), ("PTP", HOME)], HOME)
+    with pytest.raises(ValueError, match="move 1 \\(PTP\\): unknown profile 'sine'"):
+        viz.sample_moves([viz.PTP([10, -90, 90, 0, 0, 0], profile="sine")], HOME)
+
+
+def test_simulate_animates_the_motion():
+    view, m = viz.simulate([viz.PTP([40, -80, 100, 0, 30, 0])], HOME, display=False)
+    anim = [c for c in commands(view) if c["type"] == "set_animation"]
+    assert len(anim) == 1 and ("o", "/kr5_trace") in view._cmds
+    assert m.t[-1] == pytest.approx(trajectory.ptp_timing(HOME, [40, -80, 100, 0, 30, 0]).duration)
+
+
+# --- in a real browser -------------------------------------------------------------------------
+
+def orange(png, box=None):
+    """Pixels of KUKA orange (the robot) in the screenshot, optionally within box (l, t, r, b)."""
+    a = np.asarray(Image.open(png).convert("RGB"), dtype=int)
+    if box:
+        a = a[box[1]:box[3], box[0]:box[2]]
+    r, g, b = a[..., 0], a[..., 1], a[..., 2]
+    return int(np.sum((r > 170) & (g > 40) & (g < 150) & (b < 70)))
+
+
+def red(png):
+    """Pixels of the red limit ring: strong red with green and blue alike (orange has no blue)."""
+    a = np.asarray(Image.open(png).convert("RGB"), dtype=int)
+    r, g, b = a[..., 0], a[..., 1], a[..., 2]
+    return int(np.sum((r > 150) & (g < 110) & (b > 25) & (np.abs(g - b) < 30)))
+
+
+def centroid_x(png):
+    a = np.asarray(Image.open(png).convert("RGB"), dtype=int)
+    m = (a[..., 0] > 170) & (a[..., 1] > 40) & (a[..., 1] < 150) & (a[..., 2] < 70)
+    return float(np.nonzero(m)[1].mean())
+
+
+PANE = 300         # px height of each view on the test page
+PAGE_W = 900
+
+
+@pytest.fixture(scope="module")
+def page(tmp_path_factory):
+    """One notebook-like page with four views, rendered once: the first carries meshcat's script,
+    the others only their scenes; the fourth is moved afterwards by a live push, as the page
+    channel does. Returns {name: cropped screenshot path} and the page's HTML."""
+    out = tmp_path_factory.mktemp("page")
+    viz.reset_page()
+    views = {
+        "home": viz.View(height=PANE).robot(HOME),
+        "empty": viz.View(height=PANE),
+        "violation": viz.View(height=PANE).robot([0, -90, 90, 0, -135, 0]).camera((1500, -1600, 1500), (750, 0, 950)),
+        "pushed": viz.View(height=PANE).robot(HOME),
+    }
+    fragments = [v._repr_html_() for v in views.values()]
+    moved = viz.View().robot([80, -90, 90, 0, 0, 0])
+    push = viz._PUSH_JS.replace("__ID__", views["pushed"].id).replace(
+        "__CMDS__", json.dumps([base64.b64encode(p).decode() for k, p in moved._cmds.items()
+                                if k[0] == "t" and k[1].startswith("/kr5/")]))
+    html = ("<!DOCTYPE html><html><body style='margin:0'>"
+            + "".join(f"<div style='height:{PANE}px'>{f}</div>" for f in fragments)
+            + f"<script>{push}</script></body></html>")
+    path = out / "page.html"
+    path.write_text(html, encoding="utf-8")
+    png = browser.screenshot(path, out / "page.png", width=PAGE_W, height=PANE * len(views))
+    crops = {}
+    for k, name in enumerate(views):
+        crops[name] = out / f"{name}.png"
+        Image.open(png).crop((0, k * PANE + 2, PAGE_W, (k + 1) * PANE - 2)).save(crops[name])
+    return crops, fragments
+
+
+@pytest.mark.browser
+def test_robot_is_on_the_screenshot_in_the_middle(page):
+    shots, _ = page
+    middle = (250, 20, 650, 280)
+    assert orange(shots["home"], middle) > 3000, "the robot is not where the camera looks"
+    assert orange(shots["empty"]) < 50, "the check cannot tell an empty scene from the robot"
+
+
+@pytest.mark.browser
+def test_robot_is_upright_on_the_screenshot(page):
+    shots, _ = page
+    a = np.asarray(Image.open(shots["home"]).convert("RGB"), dtype=int)
+    grey_base = (np.abs(a[..., 0] - a[..., 1]) < 12) & (a[..., 0] < 110) & (a[..., 2] < 120)
+    orange_rows = np.nonzero((a[..., 0] > 170) & (a[..., 1] < 150) & (a[..., 2] < 70))[0]
+    base_rows = np.nonzero(grey_base[:, 250:650])[0]
+    assert len(base_rows) > 100 and base_rows.mean() > orange_rows.mean(), "the base should be below the arm"
+
+
+@pytest.mark.browser
+def test_limit_violation_shows_red(page):
+    shots, _ = page
+    assert red(shots["violation"]) > 200
+    assert red(shots["home"]) < 30
+
+
+@pytest.mark.browser
+def test_views_share_one_script_and_a_live_push_moves_the_robot(page):
+    shots, fragments = page
+    marker = "(function(define, module, exports){"
+    assert [f.count(marker) for f in fragments] == [1, 0, 0, 0]
+    assert orange(shots["pushed"]) > 1500
+    # the pushed A1 = +80 deg turns the arm clockwise seen from above, to -y: the camera's left
+    assert centroid_x(shots["pushed"]) < centroid_x(shots["home"]) - 30
+
+
+def notebook_env(tmp):
+    env = dict(os.environ, MPLBACKEND="Agg", PYDEVD_DISABLE_FILE_VALIDATION="1")
+    for var in ("JUPYTER_CONFIG_DIR", "JUPYTER_DATA_DIR", "JUPYTER_RUNTIME_DIR", "IPYTHONDIR", "MPLCONFIGDIR"):
+        env[var] = str(tmp / var.lower())
+        Path(env[var]).mkdir(parents=True, exist_ok=True)
+    return env
+
+
+@pytest.mark.browser
+@pytest.mark.notebooks
+def test_html_export_of_an_executed_notebook_shows_its_views(tmp_path):
+    from nbclient import NotebookClient
+    from nbconvert import HTMLExporter
+
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell("from kr5lib import viz\nviz.show([0, -90, 90, 0, 0, 0], height=280)"),
+                nbformat.v4.new_code_cell("viz.View(height=280).robot([0, -60, 60, 0, 45, 0])")]
+    env = notebook_env(tmp_path)
+    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        NotebookClient(nb, timeout=60, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}).execute()
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    body, _ = HTMLExporter(template_name="lab").from_notebook_node(nb)
+    assert body.count("(function(define, module, exports){") == 1    # the viewer script once
+    page = tmp_path / "export.html"
+    page.write_text(body, encoding="utf-8")
+    png = browser.screenshot(page, tmp_path / "export.png", width=900, height=900, budget_ms=10000)
+    assert orange(png) > 2000, f"no robot on the exported page ({png})"
+
+
+@pytest.mark.notebooks
+def test_no_viewer_server_outlives_its_kernel_under_nbval(tmp_path):
+    mark = uuid.uuid4().hex
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell(
+        "import os\nfrom kr5lib import viz\nview = viz.View().robot()\nurl = view.serve()\n"
+        "open(os.environ['KR5_VIEWER_PID'], 'w').write(str(view.server.pid))\nview")]
+    path = tmp_path / "live_view.ipynb"
+    nbformat.write(nb, path)
+    env = notebook_env(tmp_path)
+    env.update(KR5_VIEW_MARK=mark, KR5_VIEWER_PID=str(tmp_path / "pid"))
+    proc = subprocess.run([sys.executable, "-m", "pytest", "--nbval-lax", "-q", "-p", "no:cacheprovider",
+                           "-o", "addopts=", str(path)], cwd=tmp_path, env=env, capture_output=True,
+                          text=True, timeout=180)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    pid = int((tmp_path / "pid").read_text())
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        left = [p for p in _marked(mark) if p.status() != psutil.STATUS_ZOMBIE]
+        if not left:
+            break
+        time.sleep(0.2)
+    assert not left, f"still running after nbval: {[(p.pid, p.cmdline()[:3]) for p in left]}"
+    assert not psutil.pid_exists(pid) or psutil.Process(pid).status() == psutil.STATUS_ZOMBIE
+
+
+def _marked(mark):
+    found = []
+    for p in psutil.process_iter(["pid"]):
+        try:
+            if p.environ().get("KR5_VIEW_MARK") == mark:
+                found.append(p)
+        except (psutil.Error, OSError):
+            continue
+    return found
