@@ -83,20 +83,46 @@ def axis_amax(column="lab"):
 # ---------------------------------------------------------------------------------------------
 # Normalised shapes: s(tau) on tau in [0, 1] with s(0) = 0, s(1) = 1, and its tau-derivatives.
 
+def _finite(name, value, what="a finite number"):
+    """The array, or a ValueError naming the argument and the first bad entry."""
+    bad = ~np.isfinite(value)
+    if np.any(bad):
+        i = tuple(int(k) for k in np.argwhere(bad)[0]) if np.ndim(value) else ()
+        where = f" at index {i[0] if len(i) == 1 else i}" if i else ""
+        raise ValueError(f"{name} must be {what}, got {float(value[i] if i else value):g}{where}")
+    return value
+
+
 def _broadcast_move(q0, qf, duration, t):
-    q0 = np.asarray(q0, float)
-    qf = np.asarray(qf, float)
+    q0 = _finite("q0", np.asarray(q0, float))
+    qf = _finite("qf", np.asarray(qf, float))
     duration = np.asarray(duration, float)
-    axes_shape = np.broadcast_shapes(q0.shape, qf.shape, duration.shape)
-    bad = ~(np.broadcast_to(duration, axes_shape) > 0) | ~np.isfinite(duration)
+    try:
+        axes_shape = np.broadcast_shapes(q0.shape, qf.shape, duration.shape)
+    except ValueError:
+        raise ValueError(f"q0, qf and duration must broadcast against each other (one value, or one "
+                         f"per axis), got shapes {q0.shape}, {qf.shape} and {duration.shape}") from None
+    d = np.broadcast_to(duration, axes_shape)
+    bad = ~(d > 0) | ~np.isfinite(d)
     if np.any(bad):
         i = tuple(int(k) for k in np.argwhere(bad)[0])
-        raise ValueError(f"duration must be a positive number of seconds, got "
-                         f"{np.broadcast_to(duration, axes_shape)[i]!r}"
-                         + (f" at axis index {i}" if i else ""))
-    t = np.asarray(t, float)
+        raise ValueError(f"duration must be a positive number of seconds, got {float(d[i]):g}"
+                         + (f" at axis index {i[0] if len(i) == 1 else i}" if i else ""))
+    t = _finite("t (the sample times)", np.asarray(t, float))
     tt = t.reshape(t.shape + (1,) * len(axes_shape))
     return q0, qf, duration, tt
+
+
+def _axes6(name, axes_deg):
+    """Six finite axis angles (deg) or a ValueError naming the argument and the axis."""
+    a = np.asarray(axes_deg, float)
+    if a.shape != (6,):
+        raise ValueError(f"{name} must be six axis angles A1..A6 in deg, got shape {a.shape}")
+    bad = ~np.isfinite(a)
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise ValueError(f"{name}: A{i + 1} = {a[i]} is not a finite number of degrees")
+    return a
 
 
 def _scale(q0, qf, duration, tt, shape_fn, *shape_args):
@@ -263,10 +289,10 @@ def _ramp_fractions(duration, ramp_time, blend_time):
     duration = np.asarray(duration, float)
     r = np.asarray(ramp_time, float) / duration
     b = np.asarray(blend_time, float) / duration
-    if np.any(r <= 0) or np.any(r > 0.5 + 1e-12):
+    if np.any(~(r > 0) | ~(r <= 0.5 + 1e-12)):
         raise ValueError(f"ramp_time must be in (0, duration/2]: got ramp_time={ramp_time}, "
                          f"duration={duration} (ramp_time = duration/2 is the triangular profile)")
-    if np.any(b < 0) or np.any(b > r / 2 + 1e-12):
+    if np.any(~(b >= 0) | ~(b <= r / 2 + 1e-12)):
         raise ValueError(f"blend_time must be in [0, ramp_time/2]: got blend_time={blend_time}, "
                          f"ramp_time={ramp_time}")
     return np.minimum(r, 0.5), np.minimum(b, r / 2)
@@ -286,10 +312,10 @@ def trapezoid(q0, qf, duration, t, ramp_time=None):
     >>> p.q, p.qd                        # V = 30 / 0.75 = 40 deg/s, A = 160 deg/s^2
     (array([ 0.,  5., 15., 30.]), array([ 0., 40., 40.,  0.]))
     """
-    if ramp_time is None:
-        ramp_time = np.asarray(duration, float) / 3.0
-    r, b = _ramp_fractions(duration, ramp_time, 0.0)
     q0, qf, duration, tt = _broadcast_move(q0, qf, duration, t)
+    if ramp_time is None:
+        ramp_time = duration / 3.0
+    r, b = _ramp_fractions(duration, ramp_time, 0.0)
     return _scale(q0, qf, duration, tt, _ramp_shape, r, b)
 
 
@@ -306,12 +332,12 @@ def blended_trapezoid(q0, qf, duration, t, ramp_time=None, blend_time=None):
     >>> blended_trapezoid(0.0, 30.0, 1.0, [0.0, 0.5, 1.0], ramp_time=0.25).qd
     array([ 0., 40.,  0.])
     """
+    q0, qf, duration, tt = _broadcast_move(q0, qf, duration, t)
     if ramp_time is None:
-        ramp_time = np.asarray(duration, float) / 3.0
+        ramp_time = duration / 3.0
     if blend_time is None:
         blend_time = np.asarray(ramp_time, float) / 3.0
     r, b = _ramp_fractions(duration, ramp_time, blend_time)
-    q0, qf, duration, tt = _broadcast_move(q0, qf, duration, t)
     return _scale(q0, qf, duration, tt, _ramp_shape, r, b)
 
 
@@ -459,8 +485,8 @@ def ptp_timing(axes0_deg, axes1_deg, vel_percent=100.0, acc_percent=100.0, vmax=
     >>> tm.velocity.round(2)                     # everyone else slows down to finish together
     array([ 38.4, -38.4,  38.4,  57.6, -38.4,  57.6])
     """
-    q0 = np.asarray(axes0_deg, float)
-    q1 = np.asarray(axes1_deg, float)
+    q0 = _axes6("axes0_deg", axes0_deg)
+    q1 = _axes6("axes1_deg", axes1_deg)
     V, A = _limits(vel_percent, acc_percent, vmax, amax)
     V = np.broadcast_to(V, q0.shape)
     A = np.broadcast_to(A, q0.shape)
@@ -514,8 +540,8 @@ def ptp_independent(axes0_deg, axes1_deg, t, vel_percent=100.0, acc_percent=100.
     >>> T.round(3)
     array([0.831, 0.831, 0.534, 0.461, 0.283, 0.183])
     """
-    q0 = np.asarray(axes0_deg, float)
-    q1 = np.asarray(axes1_deg, float)
+    q0 = _axes6("axes0_deg", axes0_deg)
+    q1 = _axes6("axes1_deg", axes1_deg)
     V, A = _limits(vel_percent, acc_percent, vmax, amax)
     T, ramp = trapezoid_timing(np.broadcast_to(q1 - q0, np.broadcast_shapes(q0.shape, np.shape(V))),
                                V, A)
@@ -851,7 +877,7 @@ def path_axes(frames, start_axes_deg, t=None, wrist_tol_deg=1.0, elbow_tol_deg=1
     else:
         raise ValueError(f"frames must be (N, 4, 4) or poses (N, 6), got shape {F.shape}")
     n = len(F)
-    start = np.asarray(start_axes_deg, float).reshape(6)
+    start = _axes6("start_axes_deg", start_axes_deg)
     timed = t is not None
     t = np.arange(n, dtype=float) if t is None else np.asarray(t, float)
     if t.shape != (n,):

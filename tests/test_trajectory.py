@@ -1,7 +1,9 @@
 """kr5lib.trajectory: analytic properties of the profiles, PTP synchronisation, paths, limits."""
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
+from kr5lib import kuka
 from kr5lib import trajectory as tr
 
 ALL = sorted(tr.PROFILES)
@@ -128,6 +130,22 @@ def test_trapezoid_rejects_a_ramp_longer_than_half():
         tr.cycloid(0.0, 1.0, [1.0, 0.0], [0.5])
 
 
+@pytest.mark.parametrize("call, words", [
+    (lambda: tr.cycloid([0.0, np.nan], 1.0, 1.0, [0.0]), "q0 .* nan at index 1"),
+    (lambda: tr.quintic(0.0, 1.0, 1.0, [0.0, np.inf]), "t .* inf at index 1"),
+    (lambda: tr.cubic([0.0, 1, 2], [1.0, 2], 1.0, [0.0]), "broadcast"),
+    (lambda: tr.trapezoid(0.0, 1.0, [1.0, -1.0], [0.0]), "positive .* -1 at axis index 1"),
+    (lambda: tr.trapezoid(0.0, 1.0, 1.0, [0.0], ramp_time=np.nan), "ramp_time"),
+    (lambda: tr.blended_trapezoid(0.0, 1.0, 1.0, [0.0], ramp_time=0.3, blend_time=0.2), "blend_time"),
+    (lambda: tr.ptp_timing([0.0] * 5, [1.0] * 6), "axes0_deg .* six .* \\(5,\\)"),
+    (lambda: tr.ptp_sync([0, 0, np.nan, 0, 0, 0], [1.0] * 6, [0.0]), "A3 = nan"),
+    (lambda: tr.ptp_timing([0.0] * 6, [1.0] * 6, [10, 10, 10, 10, 0, 10]), "vel_percent .* A5"),
+])
+def test_bad_input_gets_an_error_that_names_it(call, words):
+    with pytest.raises(ValueError, match=words):
+        call()
+
+
 def test_blended_trapezoid_has_finite_jerk_and_the_trapezoid_cruise():
     t = np.linspace(0, 1.0, 2001)
     p = tr.blended_trapezoid(0.0, 30.0, 1.0, t, ramp_time=0.25, blend_time=0.05)
@@ -199,6 +217,26 @@ def test_ptp_sync_all_axes_finish_together(vel, acc):
     assert np.max(use) == pytest.approx(use[tm.leading_axis])
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-300, 300), min_size=6, max_size=6),
+       st.lists(st.floats(1, 100), min_size=6, max_size=6), st.floats(1, 100))
+def test_ptp_sync_property_every_axis_within_its_limits_and_one_at_it(move, vel, acc):
+    q0 = np.zeros(6)
+    q1 = np.array(move)
+    tm = tr.ptp_timing(q0, q1, vel, acc, vmax=VMAX, amax=AMAX)
+    V, A = np.array(vel) / 100 * VMAX, acc / 100 * AMAX
+    if tm.duration == 0:
+        assert np.all(q1 == 0)
+        return
+    assert np.all(np.abs(tm.velocity) <= V * (1 + 1e-9))
+    assert np.all(np.abs(tm.acceleration) <= A * (1 + 1e-9))
+    use = np.maximum(np.abs(tm.velocity) / V, np.abs(tm.acceleration) / A)
+    assert use[tm.leading_axis] == pytest.approx(1.0)
+    assert 0 < tm.ramp_time <= tm.duration / 2 * (1 + 1e-12)
+    p = tr.ptp_sync(q0, q1, [tm.duration], vel, acc, vmax=VMAX, amax=AMAX)
+    assert np.allclose(p.q[0], q1, atol=1e-9)
+
+
 def test_ptp_sync_leading_axis_is_the_slowest_one():
     q0 = np.zeros(6)
     q1 = np.array([10.0, 10, 10, 10, 10, 200])       # A6 moves far but is fast; A1 is slow
@@ -228,9 +266,6 @@ def test_ptp_zero_move_holds_still():
 
 # ------------------------------------------------------------------ Cartesian geometry
 
-from hypothesis import given, settings, strategies as st  # noqa: E402
-
-from kr5lib import kuka  # noqa: E402
 
 
 def rot_angle(Ra, Rb):
@@ -339,6 +374,21 @@ def test_path_out_of_reach_is_reported_where_it_leaves_the_reach():
     exists = ~np.isnan(kuka.inverse_batch(kuka.matrix_to_pose(F))[:, 2]).any(axis=1)
     assert out[0].t_start == np.argmin(exists)
     assert np.all(np.isnan(path.axes[int(out[0].t_start):]))
+
+
+def test_a4_is_kept_from_the_last_regular_sample_where_a5_is_exactly_zero():
+    n = 101
+    first = np.linspace([0.0, -90, 90, 20, 10, 0], [0.0, -90, 90, 50, 0, 0], n)
+    second = np.linspace([0.0, -90, 90, 50, 0, 0], [0.0, -90, 90, 50, 0, 40], n)[1:]
+    truth = np.vstack([first, second])                     # A5 = 0 exactly from sample 100 on
+    path = tr.path_axes(kuka.forward(truth), truth[0])
+    step = 30.0 / (n - 1)
+    assert np.max(np.abs(np.diff(path.axes, axis=0))) < 2 * step      # continuous: no jump
+    assert np.allclose(path.axes[n:, 3], 50.0 - step, atol=1e-6)     # A4 of the last regular sample
+    a46 = path.axes[:, 3] + path.axes[:, 5]
+    assert np.allclose(a46, truth[:, 3] + truth[:, 5], atol=1e-6)     # only A4 + A6 is defined
+    assert np.allclose(kuka.forward_matrix(path.axes), kuka.forward_matrix(truth), atol=1e-6)
+    assert [v.kind for v in path.problems] == ["wrist singularity"]
 
 
 def test_path_must_start_where_the_robot_is():
