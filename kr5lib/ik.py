@@ -20,7 +20,6 @@ from __future__ import annotations
 import numpy as np
 
 from .dh import KR5_ARC
-from .fastmath import sincos
 
 __all__ = [
     "KinematicsError", "Unreachable", "two_r", "wrist_centre", "kr5_arc",
@@ -86,6 +85,8 @@ ELBOW_OFFSET = float(np.arctan2(KR5_ARC.a[2], KR5_ARC.b[3]))
 #: wrist centre to flange, b6 of Table 2.1 (eq. 4.8)
 B6 = KR5_ARC.b[5]
 _A1, _B1 = KR5_ARC.a[0], KR5_ARC.b[0]
+# (+1, -1) along a new leading axis of a (N,) or a (2, N) array
+_PM, _PM2 = np.array([[1.0], [-1.0]]), np.array([[[1.0]], [[-1.0]]])
 _SINGULAR = 1e-12
 
 
@@ -148,26 +149,38 @@ def branches(p, x6, z6, near1=0.0, near4=0.0):
     else:
         base, cb, sb = np.arctan2(yw, xw), xw / rho, yw / rho
     t1 = np.stack([base, np.where(base > 0, base - np.pi, base + np.pi)])            # (2 s, N)
-    c1, s1 = np.stack([cb, -cb]), np.stack([sb, -sb])
-    r = np.stack([rho, -rho])
+    c1, s1, r = cb * _PM, sb * _PM, rho * _PM                                       # (2 s, N)
 
     # elbow: the 2R arm of eq. 4.3-4.4 from the shoulder joint to the wrist centre
     dr, dz = r - _A1, zw - _B1
-    c = (dr * dr + dz * dz - ARM_L1 ** 2 - ARM_L2 ** 2) / (2 * ARM_L1 * ARM_L2)
+    dd = dr * dr + dz * dz
+    c = (dd - ARM_L1 ** 2 - ARM_L2 ** 2) / (2 * ARM_L1 * ARM_L2)                     # cos q2
     reach = np.abs(c) <= 1.0 + _REACH_TOL
     # out of reach: NaN from here on, through every angle that depends on it
     c = np.where(reach, np.clip(c, -1.0, 1.0), np.nan)
     g = np.arccos(c)                                                                 # (2 s, N)
-    sg, cg = np.sqrt(1.0 - c * c), c
-    q2 = np.stack([g, -g])                                                           # (2 e, 2 s, N)
-    q1 = np.arctan2(dz, dr) - np.arctan2(ARM_L2 * np.stack([sg, -sg]), ARM_L1 + ARM_L2 * cg)
-    t2 = q1
+    sg = np.sqrt(1.0 - c * c)                                                        # sin g
+    q2 = g * _PM2                                                                    # (2 e, 2 s, N)
     t3 = ELBOW_OFFSET - q2 - np.pi / 2
+    # eq. 4.4 as a rotation: q1 = atan2(dz, dr) - atan2(L2 sin q2, L1 + L2 cos q2); the
+    # lengths of both vectors are the shoulder-wrist distance, so cos q1 and sin q1 are
+    # products of the two unit vectors and need no trigonometry
+    ka, kb = ARM_L1 + ARM_L2 * c, ARM_L2 * sg
+    inv = 1.0 / np.sqrt(dd * (ka * ka + kb * kb))
+    u, v, w_, x_ = dr * ka * inv, dz * kb * inv, dz * ka * inv, dr * kb * inv
+    cq1 = u + v * _PM2
+    sq1 = w_ - x_ * _PM2
+    t2 = np.arctan2(sq1, cq1)
+    # psi = t2 - t3 = q1 + q2 - delta + 90 deg: its cosine and sine from those of q1 and q2
+    sq2 = sg * _PM2
+    c12 = cq1 * c - sq1 * sq2
+    s12 = sq1 * c + cq1 * sq2
+    cd, sd = np.cos(ELBOW_OFFSET), np.sin(ELBOW_OFFSET)
+    cp = c12 * sd - s12 * cd                                                         # -sin(q12 - delta)
+    sp = c12 * cd + s12 * sd                                                         # cos(q12 - delta)
 
     # wrist: M = R_3^6 = (R_0^3)^T R (eq. 4.10) = Rz(t4) Ry(-t5) Rz(t6) (eq. 4.11).
-    # R_0^3 = Rz(t1) Rx(90) Rz(t2 - t3) Rx(90), so the columns of M need only these sums.
-    psi = t2 - t3
-    sp, cp = sincos(psi)                                                             # (2 e, 2 s, N)
+    # R_0^3 = Rz(t1) Rx(90) Rz(psi) Rx(90), so the columns of M need only these sums.
 
     def column(v):
         p_ = c1 * v[0] + s1 * v[1]

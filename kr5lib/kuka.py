@@ -19,8 +19,6 @@ array([ 915.,    0., 1120.,    0.,    0.,    0.])
 """
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 
 from . import ik
@@ -214,11 +212,22 @@ def forward(axes_deg):
     array([1515.,    0.,  520.])
     """
     axes_deg = np.asarray(axes_deg, dtype=float)
-    (x, y, z), pos = _flange(axes_deg)
-    out = np.empty((6, x[0].size))
-    out[0], out[1], out[2] = pos
-    out[3], out[4], out[5] = _abc(x[0], y[0], z[0], x[1], y[1], z[1], x[2], y[2], z[2])
+    flat = axes_deg.reshape(-1, 6) if axes_deg.shape[-1:] == (6,) else _rows(axes_deg, 6)
+    out = np.empty((6, flat.shape[0]))
+    for sl in _blocks(flat.shape[0]):
+        (x, y, z), pos = _flange(flat[sl])
+        out[0:3, sl] = pos
+        out[3:6, sl] = _abc(x[0], y[0], z[0], x[1], y[1], z[1], x[2], y[2], z[2])
     return out.T.reshape(axes_deg.shape[:-1] + (6,))
+
+
+# Batches run in blocks of this many rows: the temporaries stay in the cache, which is
+# twice as fast as one pass over 100,000 rows.
+_BLOCK = 4096
+
+
+def _blocks(n):
+    return [slice(i, min(i + _BLOCK, n)) for i in range(0, n, _BLOCK)] or [slice(0, 0)]
 
 
 def _as_dh_frame6(pose):
@@ -244,22 +253,37 @@ def inverse_batch(poses, near=None):
     centre is on the A1 axis and A4 when A5 = 0, where those are not defined by the pose.
     """
     poses = np.asarray(poses, dtype=float)
-    x, y, z, a, b, c = _rows(poses, 6)
-    (sa, sb, sc), (ca, cb, cc) = sincos(np.radians(np.stack([a, b, c])))
+    rows = _rows(poses, 6)
+    n = rows.shape[1]
+    if near is None:
+        near_dh = None
+    else:
+        near_dh = np.ascontiguousarray(
+            axes_to_dh(np.broadcast_to(np.asarray(near, dtype=float), poses.shape)).reshape(-1, 6).T)
+    out = np.empty((n, 8, 6))
+    for sl in _blocks(n):
+        out[sl] = _inverse_rows(rows[:, sl], None if near_dh is None else near_dh[:, sl])
+    return out.reshape(poses.shape[:-1] + (8, 6))
+
+
+def _inverse_rows(rows, near_dh):
+    """:func:`inverse_batch` of poses given as 6 rows of N values; returns ``(N, 8, 6)``."""
+    x, y, z, a, b, c = rows
+    (sa, sb, sc), (ca, cb, cc) = sincos(np.radians(rows[3:6]))
     # the flange's x (out of the flange) is z6 and its z is x6 (FLANGE_IN_6)
     xf = np.stack([ca * cb, sa * cb, -sb])
     zf = np.stack([ca * sb * cc + sa * sc, sa * sb * cc - ca * sc, cb * cc])
-    if near is None:
-        near1 = near4 = 0.0
-    else:
-        nd = axes_to_dh(np.broadcast_to(np.asarray(near, dtype=float), poses.shape)).reshape(-1, 6)
-        near1, near4 = nd[:, 0], nd[:, 3]
-    th = ik.branches(np.stack([x, y, z]) / 1000.0, zf, xf, near1, near4)    # (6, 8, N)
-    axes = th * (_SIGN * (180.0 / np.pi))[:, None, None] + _OFFSET[:, None, None]
-    # A1, A4, A5, A6 come out in [-180, 180]; A2 and A3 may be a turn away
-    axes[1:3] = np.where(axes[1:3] > 180.0, axes[1:3] - 360.0, axes[1:3])
-    axes = np.where(axes <= -180.0, axes + 360.0, axes)
-    return np.ascontiguousarray(axes.transpose(2, 1, 0)).reshape(poses.shape[:-1] + (8, 6))
+    near1, near4 = (0.0, 0.0) if near_dh is None else (near_dh[0], near_dh[3])
+    th = ik.branches(rows[0:3] * 0.001, zf, xf, near1, near4)          # (6, 8, N)
+    th *= (_SIGN * (180.0 / np.pi))[:, None, None]
+    th += _OFFSET[:, None, None]
+    # A2 and A3 may come out a turn away; the others are in [-180, 180] already
+    th[1:3] -= 360.0 * (th[1:3] > 180.0)
+    th[1:3] += 360.0 * (th[1:3] <= -180.0)
+    low = th <= -180.0
+    if low.any():
+        th[low] += 360.0
+    return th.transpose(2, 1, 0)
 
 
 def status_turn(axes_deg):
@@ -329,32 +353,30 @@ def check_axes(axes_deg):
     return ax
 
 
-_LIMIT_LIST = LIMITS.tolist()
+# A4 and A6 (+-350 deg) may take a value and its twin a turn away; the other axes span less
+# than a turn, so at most one of v - 360, v, v + 360 fits their range
+_SHIFTS = 360.0 * np.array([(i, j) for i in (0, -1, 1) for j in (0, -1, 1)])     # (9, 2)
 
 
 def _within_limits(rows):
     """Every representative of the rows ``(k, 6)`` (+-360 deg per axis) within the limits.
 
     Returns ``(m, 6)`` ordered by row, duplicates removed (branches coincide on a
-    singularity); values within rounding of a limit are put on it. Plain Python: there
-    are at most 8 rows, and numpy's per-call cost would dominate.
+    singularity); values within rounding of a limit are put on it.
     """
-    out, seen = [], set()
-    for row in np.asarray(rows, dtype=float).reshape(-1, 6).tolist():
-        choices = []
-        for v, (lo, hi) in zip(row, _LIMIT_LIST):
-            vals = [min(max(x, lo), hi) for x in (v - 360.0, v, v + 360.0)
-                    if lo - _LIMIT_TOL <= x <= hi + _LIMIT_TOL]
-            if not vals:
-                break
-            choices.append(vals)
-        else:
-            for cand in itertools.product(*choices):
-                key = tuple(round(x, 7) for x in cand)
-                if key not in seen:
-                    seen.add(key)
-                    out.append(cand)
-    return np.array(out, dtype=float).reshape(-1, 6)
+    rows = np.asarray(rows, dtype=float).reshape(-1, 6)
+    lo, hi = LIMITS[:, 0] - _LIMIT_TOL, LIMITS[:, 1] + _LIMIT_TOL
+    narrow = rows + 360.0 * ((rows < lo).astype(float) - (rows > hi))
+    cand = np.repeat(narrow[:, None, :], 9, axis=1)                       # (k, 9, 6)
+    cand[:, :, 3] += _SHIFTS[:, 0]
+    cand[:, :, 5] += _SHIFTS[:, 1]
+    cand = cand.reshape(-1, 6)
+    cand = np.clip(cand[np.all((cand >= lo) & (cand <= hi), axis=1)], LIMITS[:, 0], LIMITS[:, 1])
+    if len(cand) > 1:
+        keys = [tuple(r) for r in np.round(cand, 7).tolist()]
+        keep = [i for i, k in enumerate(keys) if k not in keys[:i]]
+        cand = cand[keep]
+    return cand
 
 
 def closest(solutions, current):

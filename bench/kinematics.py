@@ -1,0 +1,74 @@
+"""Speed of kr5lib's kinematics, measured side by side with pinocchio on this machine.
+
+Prints, per configuration or pose: kuka.forward over 100,000 axes, pinocchio's forward
+kinematics in a Python loop (the flange of the same robot, loaded from meshes/kr5_arc.urdf),
+kuka.inverse_batch over 100,000 poses (all 8 branches) and single kuka.inverse calls.
+Each figure is the best of several repeats. Targets: forward <= 0.5 x pinocchio,
+inverse_batch <= 1.5 us and <= 3 x forward, inverse < 100 us.
+"""
+import time
+
+import numpy as np
+
+from kr5lib import kuka
+
+
+def best(f, repeat=7, number=1):
+    f()
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        for _ in range(number):
+            f()
+        times.append((time.perf_counter() - t) / number)
+    return min(times)
+
+
+def main():
+    rng = np.random.default_rng(0)
+    n = 100_000
+    axes = rng.uniform(kuka.LIMITS[:, 0], kuka.LIMITS[:, 1], (n, 6))
+    poses = kuka.forward(axes)
+
+    t_fwd = best(lambda: kuka.forward(axes)) / n
+    t_ikb = best(lambda: kuka.inverse_batch(poses)) / n
+
+    import pinocchio as pin
+    from kr5lib import model as kr5_model
+    robot, data = kr5_model.load()
+    fid = robot.getFrameId("flange")
+    q = np.radians(axes[:20_000])
+
+    def pin_loop():
+        for qi in q:
+            pin.forwardKinematics(robot, data, qi)
+            pin.updateFramePlacement(robot, data, fid)
+
+    def pin_loop_joints():
+        for qi in q:
+            pin.forwardKinematics(robot, data, qi)
+
+    t_pin = best(pin_loop, repeat=5) / len(q)
+    t_pin_j = best(pin_loop_joints, repeat=5) / len(q)
+
+    single = poses[:500]
+
+    def inverse_loop():
+        for p in single:
+            kuka.inverse(p)
+
+    t_inv = best(inverse_loop, repeat=5) / len(single)
+
+    us = 1e6
+    print(f"kuka.forward         {t_fwd * us:7.3f} us per configuration (100,000 at once)")
+    print(f"pinocchio FK + flange {t_pin * us:6.3f} us per configuration (Python loop)  "
+          f"-> forward is {t_fwd / t_pin:.2f} x")
+    print(f"pinocchio FK joints  {t_pin_j * us:7.3f} us per configuration (Python loop)  "
+          f"-> forward is {t_fwd / t_pin_j:.2f} x")
+    print(f"kuka.inverse_batch   {t_ikb * us:7.3f} us per pose, 8 branches (100,000 at once) "
+          f"-> {t_ikb / t_fwd:.2f} x forward")
+    print(f"kuka.inverse         {t_inv * us:7.1f} us per call (one pose, every solution within limits)")
+
+
+if __name__ == "__main__":
+    main()
