@@ -162,3 +162,37 @@ def check_cartesian_path(cmd, start_deg, end_deg, tool, base, samples=33):
     if jump > 45.0:
         raise ValueError(f"{kind} passes through a singularity (an axis would jump {jump:.0f} deg between "
                          "two path points)")
+
+
+def solve_pose(flange_pose, status=None, turn=None, near=None):
+    """Axes (6,) deg for a flange pose with status S and turn T, as :func:`kr5lib.kuka.inverse`.
+
+    An axis that comes back a rounding error below zero (-1e-12 deg for a pose made from
+    A6 = 0, -1e-7 deg for a pose written with 6 decimals) would flip its turn bit; values
+    within 1e-4 deg of 0 count as 0 here when S and T are matched. Raises
+    kuka.KinematicsError when no solution matches.
+    """
+    from kr5lib import kuka
+    near = kuka.HOME if near is None else np.asarray(near, float)
+    try:
+        sols = kuka.inverse(flange_pose, status=status, turn=turn, near=near)
+        if len(sols):
+            return sols[0] if len(sols) == 1 else kuka.closest(sols, near)
+        raise kuka.KinematicsError(f"the pose {np.round(flange_pose, 3).tolist()} has no solution within "
+                                   "the axis limits")
+    except kuka.Unreachable:
+        raise
+    except kuka.KinematicsError as first:
+        sols = kuka.inverse(flange_pose)
+        if not len(sols):
+            raise first from None
+        snapped = np.where(np.abs(sols) < 1e-4, 0.0, sols)
+        S, T = kuka.status_turn(snapped)
+        keep = np.ones(len(sols), bool)
+        if status is not None:
+            keep &= np.atleast_1d(S) == int(status)
+        if turn is not None:
+            keep &= np.atleast_1d(T) == int(turn)
+        if not keep.any():
+            raise first from None
+        return kuka.closest(snapped[keep], near)

@@ -139,6 +139,8 @@ def parse_input(text: str, file: str = "Input.txt", name: str = "KUKASRC", cyclo
         if not body:
             continue
         toks = _tokens(body)
+        if not toks:
+            raise ProgramError(f"{body!r} holds separators only, no command", where)
         if _is_number_line(toks):
             raise ProgramError(f"numbers without a command: {body!r}", where)
         if len(toks) < 2:

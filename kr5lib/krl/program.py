@@ -442,11 +442,11 @@ def _solve_pose(pose, status, turn, tool, base, where):
     if not (0 <= turn <= 63):
         raise ProgramError(f"turn T {turn} is not 0..63 (6 bits)", where)
     flange = base @ kuka.pose_to_matrix(np.array(pose)) @ np.linalg.inv(tool)
+    from .geometry import solve_pose
     try:
-        sol = kuka.inverse(kuka.matrix_to_pose(flange), status=status, turn=turn)
+        return solve_pose(kuka.matrix_to_pose(flange), status, turn)
     except kuka.KinematicsError as exc:
         raise ProgramError(str(exc), where) from None
-    return sol[0]
 
 
 def _check_cycloid(cmd, current, where):

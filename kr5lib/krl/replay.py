@@ -785,15 +785,11 @@ class _Interp:
             flange = self._frame("$BASE") @ kuka.pose_to_matrix(pose) @ np.linalg.inv(self._frame("$TOOL"))
             S = val.get("S")
             T = val.get("T")
+            from .geometry import solve_pose
             try:
-                sols = kuka.inverse(kuka.matrix_to_pose(flange), status=S, turn=T,
-                                    near=self.current if self.current is not None else None)
+                axes = solve_pose(kuka.matrix_to_pose(flange), S, T, self.current)
             except kuka.KinematicsError as exc:
-                raise self.err(f"{what} {pose.round(3).tolist()}: {exc}", line, file) from None
-            if len(sols) == 0:
-                raise self.err(f"{what}: the pose {pose.round(3).tolist()} has no solution within the axis limits",
-                               line, file)
-            axes = sols[0] if self.current is None else kuka.closest(sols, self.current)
+                raise self.err(f"{what}: {exc}", line, file) from None
         else:
             raise self.err(f"{what} needs a point with axes A1..A6 or a pose X..C, got components "
                            f"{sorted(keys)}", line, file)
