@@ -407,10 +407,11 @@ def inverse(pose, status=None, turn=None, near=None):
     several such solutions, the one closest to ``near``, default HOME, is taken.)
     """
     pose = np.asarray(pose, dtype=float).reshape(6)
-    if not np.all(np.isfinite(pose)):
+    if not np.isfinite(pose).all():
         raise KinematicsError(f"the pose {pose.tolist()} has a value that is not a finite number")
-    branches = inverse_batch(pose[None], near=near)[0]
-    exists = ~np.isnan(branches).any(axis=1)
+    near_dh = None if near is None else axes_to_dh(np.asarray(near, dtype=float).reshape(6, 1).T).T
+    branches = _inverse_rows(pose.reshape(6, 1), near_dh)[0]          # (8, 6)
+    exists = ~np.isnan(branches[:, 0])                                 # a branch is all NaN or none
     if not exists.any():
         pw = ik.wrist_centre(_as_dh_frame6(pose)) * 1000.0
         raise Unreachable(
