@@ -64,6 +64,7 @@ __all__ = ["View", "show", "solutions", "jog", "simulate", "sample_moves", "PTP"
 
 HOME_DEG = np.array([0.0, -90.0, 90.0, 0.0, 0.0, 0.0])
 _ROOT = "/meshcat"
+_LIBRARY = "kr5lib_meshes"     # the hidden meshes every robot in a page is copied from
 _VIEWER_JS = Path(__import__("meshcat").__file__).resolve().parent / "viewer" / "dist" / "main.min.js"
 _SCRIPT_SENT = False   # has this kernel already put the viewer script into the page?
 
@@ -156,6 +157,7 @@ class View:
         self.height = int(height)
         self.id = "kr5v-" + secrets.token_hex(5)
         self._cmds = {}          # key -> packed meshcat command, in scene order
+        self._clones = {}        # key -> the same object as a copy of a shared mesh (static HTML)
         self._robots = {}        # name -> offset matrix (m)
         self._sinks = []         # live receivers: the page channel, a meshcat server
         self._shown = False
@@ -214,6 +216,7 @@ class View:
         path = "/" + path.strip("/")
         for key in [k for k in self._cmds if k[1] == path or k[1].startswith(path + "/")]:
             del self._cmds[key]
+            self._clones.pop(key, None)
         self._put(("d", path), {"type": "delete", "path": _abs(path)})
         return self
 
@@ -264,12 +267,19 @@ class View:
         offset = np.eye(4)
         offset[:3, 3] = np.asarray(offset_mm, float) / 1000.0
         self._robots[name] = offset
+        if ("o", f"/{_LIBRARY}/base") not in self._cmds:
+            # Each mesh goes into the page once, hidden; every robot's links are copies of it
+            # that share its geometry (8 robots cost little more than one).
+            for link in model.LINK_NAMES:
+                self._set_object(f"/{_LIBRARY}/{link}", self._link_object(_LIBRARY, link, None, 1.0))
+            self._set_property(f"/{_LIBRARY}", "visible", False)
         for link in model.LINK_NAMES:
             rgba = model.link_color(link) if color is None or link == "mounting_flange" else color
-            geometry = {"type": "_meshfile_geometry", "format": "stl",
-                        "data": umsgpack.Ext(0x12, _stl(link))}
-            self._set_object(f"/{name}/{link}", _object(f"{name}/{link}", geometry,
-                                                        _phong(rgba, opacity)))
+            path = f"/{name}/{link}"
+            self._clones[("o", path)] = {"op": "clone", "src": f"{_ROOT}/{_LIBRARY}/{link}",
+                                         "path": _ROOT + path, "color": _rgb_int(rgba),
+                                         "opacity": float(opacity)}
+            self._set_object(path, self._link_object(name, link, color, opacity))
         if limits:
             for i in range(6):
                 ring = {"type": "CylinderGeometry", "radiusTop": 0.115, "radiusBottom": 0.115,
@@ -281,6 +291,12 @@ class View:
                                          _phong((0.9, 0.05, 0.05), 0.55), matrix=R))
         self.set_axes(axes_deg, name)
         return self
+
+    @staticmethod
+    def _link_object(name, link, color, opacity):
+        rgba = model.link_color(link) if color is None or link == "mounting_flange" else color
+        geometry = {"type": "_meshfile_geometry", "format": "stl", "data": umsgpack.Ext(0x12, _stl(link))}
+        return _object(f"{name}/{link}", geometry, _phong(rgba, opacity))
 
     def set_axes(self, axes_deg, name="kr5"):
         """Move robot `name` to axes_deg (deg); shown views follow while the kernel runs.
@@ -452,9 +468,11 @@ class View:
         return self
 
     # --- output -------------------------------------------------------------------------------
-    def _commands_js(self, packed_list):
-        items = ",".join('"' + base64.b64encode(p).decode("ascii") + '"' for p in packed_list)
-        return f"[{items}]"
+    def _commands_js(self):
+        """The scene for the page: meshcat commands in base64, copies of shared meshes as JSON."""
+        items = [json.dumps(self._clones[k]) if k in self._clones
+                 else '"' + base64.b64encode(p).decode("ascii") + '"' for k, p in self._cmds.items()]
+        return "[" + ",".join(items) + "]"
 
     def html(self, standalone=False, script=None):
         """The view as HTML. standalone=True: a complete page with the viewer script (for a
@@ -467,7 +485,7 @@ class View:
         return self._fragment(bool(script), f"{self.height}px")
 
     def _fragment(self, with_script, height_css):
-        cmds = self._commands_js(self._cmds.values())
+        cmds = self._commands_js()
         head = f"<script>{viewer_script()}</script>\n" if with_script else ""
         return (f'<div class="kr5-view" style="position:relative;width:100%;height:{height_css};'
                 f'overflow:hidden;border:1px solid #ccd">'
@@ -638,7 +656,21 @@ _BOOT_JS = r"""(function(){
     if (w > 0 && h > 0) { resize(w, h); }
   };
   if (window.ResizeObserver) { new ResizeObserver(function(){ viewer.set_3d_pane_size(); }).observe(pane); }
-  for (var i = 0; i < cmds.length; i++) { viewer.handle_command_bytearray(decode(cmds[i])); }
+  var split = function(p) { return p.split("/").filter(function(x) { return x.length > 0; }); };
+  var copy = function(c) {      // a robot link as a copy of the shared, hidden mesh
+    var src = viewer.scene_tree.find(split(c.src).concat(["<object>"])).object;
+    var obj = src.clone();
+    obj.material = src.material.clone();
+    obj.material.color.setHex(c.color);
+    obj.material.opacity = c.opacity;
+    obj.material.transparent = c.opacity < 1;
+    viewer.set_object(split(c.path), obj);
+  };
+  for (var i = 0; i < cmds.length; i++) {
+    if (typeof cmds[i] === "string") { viewer.handle_command_bytearray(decode(cmds[i])); }
+    else if (cmds[i].op === "clone") { copy(cmds[i]); }
+  }
+  viewer.set_dirty();
   // Orbit about the point of interest (meshcat's z-up world is three.js's (x, z, -y)).
   var c = __TARGET__; viewer.controls.target.set(c[0], c[2], -c[1]); viewer.controls.update();
   viewer.set_3d_pane_size();
@@ -765,13 +797,14 @@ _PALETTE = [(0.95, 0.40, 0.0), (0.15, 0.45, 0.85), (0.2, 0.65, 0.3), (0.75, 0.2,
             (0.85, 0.7, 0.1), (0.1, 0.65, 0.7), (0.55, 0.35, 0.2), (0.45, 0.45, 0.5)]
 
 
-def solutions(axes_deg_list, labels=None, spacing_mm=1600.0, target_pose_mm=None, height=460,
-              display=True):
+def solutions(axes_deg_list, labels=None, target_pose_mm=None, columns=4, spacing_mm=(2600.0, 1900.0),
+              height=480, display=True):
     """Several robots side by side, one per row of axes_deg_list (k, 6), like seed Fig. 2.1.
 
-    Each robot gets its own colour and a label (default: its S and T, from
-    kr5lib.kuka.status_turn) and, with target_pose_mm, the target frame
-    drawn at its flange position. Robots stand in a row along y, 1.6 m apart.
+    The robots stand in a grid (`columns` per row, rows spacing_mm[0] apart along x, columns
+    spacing_mm[1] apart along y), each in its own colour with a label (default: its S and T,
+    kr5lib.kuka.status_turn); with target_pose_mm each also shows the target frame, which
+    its flange must meet. Rows of NaN (a branch that does not exist) leave their place empty.
 
     Example:
         >>> v = solutions([[0, -90, 90, 0, 0, 0], [0, -90, 90, 0, 30, 0]], labels=["a", "b"], display=False)
@@ -779,26 +812,34 @@ def solutions(axes_deg_list, labels=None, spacing_mm=1600.0, target_pose_mm=None
         ['sol0', 'sol1']
     """
     Q = np.asarray(axes_deg_list, dtype=float).reshape(-1, 6)
+    n = len(Q)
     if labels is None:
         from kr5lib import kuka
 
-        S, T = kuka.status_turn(Q)
-        labels = [f"S {int(s)}, T {int(t)}" for s, t in zip(np.atleast_1d(S), np.atleast_1d(T))]
-    view = View(height=height)
-    n = len(Q)
+        S, T = kuka.status_turn(np.nan_to_num(Q))
+        labels = [f"S {int(s)}  T {int(t)}" if np.all(np.isfinite(q)) else "no solution"
+                  for q, s, t in zip(Q, np.atleast_1d(S), np.atleast_1d(T))]
+    if len(labels) != n:
+        raise ValueError(f"{n} robots but {len(labels)} labels")
+    rows = -(-n // columns)
+    cols = min(n, columns)
+    dx, dy = spacing_mm
+    view = View(height=height, grid=False)
+    view.floor(size_mm=max(rows * dx, cols * dy) + 1500.0, step_mm=250.0)
     for k, q in enumerate(Q):
+        r, c = divmod(k, columns)
+        off = np.array([-(r - (rows - 1) / 2) * dx, (c - (cols - 1) / 2) * dy, 0.0])
+        view._label(f"/labels/sol{k}", labels[k], (off[0] / 1000.0, off[1] / 1000.0, 1.75), 0.9)
         if not np.all(np.isfinite(q)):
             continue
-        dy = (k - (n - 1) / 2) * spacing_mm
-        view.robot(q, name=f"sol{k}", color=_PALETTE[k % len(_PALETTE)], offset_mm=(0, dy, 0))
-        view._label(f"/labels/sol{k}", labels[k], (0.0, dy / 1000.0, 1.75), 0.35)
+        view.robot(q, name=f"sol{k}", color=_PALETTE[k % len(_PALETTE)], offset_mm=off)
         if target_pose_mm is not None:
             T = _pose_matrix_mm(target_pose_mm).copy()
-            T[1, 3] += dy
-            view._triad(f"/targets/sol{k}", T, "", 150.0)
-    width = max(n - 1, 0) * spacing_mm
-    view.camera(position_mm=(2600 + 0.9 * width, -0.35 * width - 1500, 1700 + 0.2 * width),
-                target_mm=(500, 0, 550))
+            T[:3, 3] += off
+            view._triad(f"/targets/sol{k}", T, "", 200.0)
+    width, depth = cols * dy, rows * dx
+    view.camera(position_mm=(depth / 2 + 0.62 * width + 600, -0.12 * width, 0.3 * width + 1000),
+                target_mm=(0, 0, 500), fov_deg=40)
     if display and _in_kernel():
         view.show()
     return view

@@ -404,3 +404,24 @@ def _marked(mark):
         except (psutil.Error, OSError):
             continue
     return found
+
+
+def test_several_robots_share_their_meshes_in_the_page():
+    one = viz.View().robot()
+    eight = viz.solutions([HOME] * 8, labels=list("abcdefgh"), display=False)
+    assert eight.size_bytes() < one.size_bytes() + 150_000
+    page = eight.html()
+    assert page.count('"op": "clone"') == 8 * len(model.LINK_NAMES)
+
+
+def test_solutions_view_places_a_robot_per_solution_and_skips_missing_branches():
+    pose = kuka.forward([20, -70, 100, 30, 40, 60])
+    sols = kuka.inverse_batch(pose[None])[0]
+    sols[3] = np.nan
+    view = viz.solutions(sols, target_pose_mm=pose, display=False)
+    assert sorted(view._robots) == sorted(f"sol{k}" for k in range(8) if k != 3)
+    for k in (0, 2, 5):      # each robot's flange meets its copy of the target
+        off = view._robots[f"sol{k}"][:3, 3] * 1000
+        flange = model.flange_matrix(sols[k])[:3, 3] + off
+        target = transform_of(view, f"/targets/sol{k}")[:3, 3] * 1000
+        assert np.allclose(flange, target, atol=1e-6)
