@@ -401,10 +401,14 @@ def inverse(pose, status=None, turn=None, near=None):
     stays within Table 4.1. ``k`` may be 0 when the pose is within reach but every solution
     breaks a limit. A pose beyond the arm's reach raises :class:`Unreachable`.
 
-    With ``status`` and/or ``turn`` only the solutions with that S and T are kept; then
-    exactly one is returned as ``(1, 6)`` - the one the controller takes - or a
-    :class:`KinematicsError` says why there is none. (On a singularity, where a pose has
-    several such solutions, the one closest to ``near``, default HOME, is taken.)
+    With ``status`` and ``turn`` exactly one solution is returned as ``(1, 6)``, the one
+    the controller takes, or a :class:`KinematicsError` says why there is none (on a
+    singularity, where several share S and T, the one closest to ``near``, default HOME).
+    With only one of them, every solution that has it. ``near`` also fills in A1 and A4
+    where the pose leaves them undefined (see :func:`inverse_batch`).
+
+    >>> inverse(forward(HOME), status=2, turn=2).round(9) + 0.0
+    array([[  0., -90.,  90.,   0.,   0.,   0.]])
     """
     pose = np.asarray(pose, dtype=float).reshape(6)
     if not np.isfinite(pose).all():
