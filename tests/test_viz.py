@@ -135,7 +135,9 @@ def test_standalone_page_carries_every_command_once():
     view = viz.View().robot().trace([[0, 0, 0], [100, 0, 0]])
     page = view.html(standalone=True)
     payload = json.loads(re.search(r"cmds = (\[.*?\]);", page).group(1))
-    assert [base64.b64decode(c) for c in payload] == list(view._cmds.values())
+    expected = [view._clones[k] if k in view._clones else v for k, v in view._cmds.items()]
+    assert [c if isinstance(c, dict) else base64.b64decode(c) for c in payload] == expected
+    assert sum(isinstance(c, dict) for c in payload) == len(model.LINK_NAMES)    # the robot's links
 
 
 # --- live pushes and sliders ----------------------------------------------------------------------
