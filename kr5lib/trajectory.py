@@ -131,7 +131,8 @@ def _scale(q0, qf, duration, tt, shape_fn, *shape_args):
     inside = (tau >= 0.0) & (tau <= 1.0)
     s, s1, s2, s3 = shape_fn(np.clip(tau, 0.0, 1.0), *shape_args)
     d = qf - q0
-    q = q0 + d * s
+    # exactly q0 and qf at and beyond the ends (sin(2 pi) is not exactly 0 in floating point)
+    q = np.where(tau <= 0.0, q0, np.where(tau >= 1.0, qf, q0 + d * s))
     qd = np.where(inside, d * s1 / duration, 0.0)
     qdd = np.where(inside, d * s2 / duration ** 2, 0.0)
     qddd = np.where(inside, d * s3 / duration ** 3, 0.0)

@@ -26,7 +26,7 @@ def test_profile_boundary_values_are_exact(name):
     p = tr.PROFILES[name](q0, qf, 2.0, np.array([0.0, 2.0]))
     assert p.q.shape == (2, 6)
     assert np.array_equal(p.q[0], q0)
-    assert np.allclose(p.q[1], qf, rtol=0, atol=1e-12)
+    assert np.array_equal(p.q[1], qf)
     assert np.allclose(p.qd[[0, 1]], 0.0, atol=1e-9)
 
 
