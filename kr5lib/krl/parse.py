@@ -308,6 +308,7 @@ def parse_module(text: str, file: str) -> Module:
     current = None
 
     first_statement = [None]
+    memo = {}
 
     def add(stmt):
         if stmt.kind in ("decl", "ext"):
@@ -326,6 +327,15 @@ def parse_module(text: str, file: str) -> Module:
         if line.startswith("&"):
             if module is not None:
                 raise KrlError(f"header line {line!r} after the {module.kind}", where)
+            continue
+        fast = _fast_decl(line, where) if line[:4].upper() == "DECL" else None
+        if fast is not None and module is not None and not ended:
+            add(fast)
+            continue
+        known = memo.get(line) if module is not None and not ended else None
+        if known is not None:
+            # the same text parses to the same statement (motion folds repeat many lines)
+            add(Stmt(known.kind, n, known.parts))
             continue
         toks = tokenize(line, where)
         cur = _Line(toks, where)
@@ -368,6 +378,8 @@ def parse_module(text: str, file: str) -> Module:
         stmt = _statement(cur, head, line, module, where)
         if stmt is None:
             continue
+        if stmt.kind not in ("for", "if", "else", "endfor", "endif", "decl", "ext"):
+            memo[line] = stmt
         if stmt.kind in ("endfor", "endif", "else"):
             if not stack:
                 raise KrlError(f"{line} without a matching {'FOR' if stmt.kind == 'endfor' else 'IF'}", where)
@@ -394,6 +406,24 @@ def parse_module(text: str, file: str) -> Module:
         raise KrlError(f"the {module.kind} {module.name} has no {'END' if module.kind == 'DEF' else 'ENDDAT'}",
                        Where(file, len(lines)))
     return module
+
+
+_FAST_DECL = re.compile(r"\s*DECL\s+(E6AXIS|AXIS|E6POS|POS|FRAME|PDAT|LDAT)\s+([A-Za-z_$][A-Za-z0-9_$]*)\s*=\s*"
+                        r"\{\s*((?:[A-Za-z_][A-Za-z0-9_]*\s+[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?\s*,\s*)*"
+                        r"[A-Za-z_][A-Za-z0-9_]*\s+[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*\}\s*\Z")
+
+
+def _fast_decl(line, where):
+    """The common .dat line DECL TYPE NAME={C1 number, ...}, without the general tokenizer."""
+    m = _FAST_DECL.match(line)
+    if not m:
+        return None
+    items = []
+    for part in m.group(3).split(","):
+        comp, num = part.split()
+        value = float(num) if any(c in num for c in ".eE") else int(num)
+        items.append((comp.upper(), ("num", value)))
+    return Stmt("decl", where.line, (m.group(1).upper(), ((m.group(2).upper(), None, ("struct", tuple(items))),)))
 
 
 def _statement(cur: _Line, head, line, module, where):

@@ -1011,19 +1011,17 @@ def _sample(interp, file):
     axes[:] = np.asarray(start, float)
     if blocks:
         starts = np.array([b[0] for b in blocks])
-        which = np.searchsorted(starts, t, side="right") - 1
-        last_q = np.asarray(start, float)
+        # samples [first[k], first[k + 1]) fall in block k (the times are sorted)
+        first = np.searchsorted(t, starts, side="left")
+        first = np.append(first, n)
         for k, (t0, t1, sampler, ln) in enumerate(blocks):
-            sel = which == k
-            if k == len(blocks) - 1:
-                sel = which >= k
-            if sel.any():
-                tr = np.minimum(t[sel] - t0, t1 - t0)
+            a, b = first[k], first[k + 1]
+            if b > a:
+                tr = np.minimum(t[a:b] - t0, t1 - t0)
                 q, qd = sampler(tr)
-                axes[sel] = q
-                vel[sel] = qd
-                line[sel] = ln
-        del last_q
+                axes[a:b] = q
+                vel[a:b] = qd
+                line[a:b] = ln
         after = t >= t_end
         if blocks:
             q_end, _ = blocks[-1][2](np.array([blocks[-1][1] - blocks[-1][0]]))
