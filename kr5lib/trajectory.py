@@ -389,15 +389,17 @@ def peak_factors(profile):
 
 
 def _limits(vel_percent, acc_percent, vmax, amax):
+    """Speed and acceleration limits from percents of the maxima; errors name the axis."""
     vmax = axis_vmax() if vmax is None else np.asarray(vmax, float)
     amax = axis_amax() if amax is None else np.asarray(amax, float)
     for name, pct in (("vel_percent", vel_percent), ("acc_percent", acc_percent)):
         pct = np.asarray(pct, float)
-        if np.any(~(pct > 0)) or np.any(pct > 100):
-            bad = np.ravel(pct)[np.argmax(np.ravel(~((pct > 0) & (pct <= 100))))]
-            raise ValueError(f"{name} must be in (0, 100] like $VEL_AXIS/$ACC_AXIS, got {bad:g}"
-                             + (f" at axis A{int(np.argmax(~((pct > 0) & (pct <= 100)))) + 1}"
-                                if pct.ndim == 1 else ""))
+        bad = ~((pct > 0) & (pct <= 100))
+        if np.any(bad):
+            i = int(np.argmax(np.ravel(bad)))
+            where = f" at axis A{i + 1}" if pct.ndim == 1 else ""
+            raise ValueError(f"{name} must be in (0, 100] like $VEL_AXIS/$ACC_AXIS, got "
+                             f"{np.ravel(pct)[i]:g}{where}")
     return (vmax * np.asarray(vel_percent, float) / 100.0,
             amax * np.asarray(acc_percent, float) / 100.0)
 
@@ -416,9 +418,12 @@ def trapezoid_timing(distance, vmax, amax, blend=0.0):
     >>> [round(x, 9) for x in trapezoid_timing(1.0, 100.0, 100.0)]   # triangular: 2 sqrt(d/a)
     [0.2, 0.1]
     """
-    d = np.abs(np.asarray(distance, float))
-    v = np.asarray(vmax, float)
-    a = np.asarray(amax, float) * (1.0 - blend)
+    d = np.abs(_finite("distance", np.asarray(distance, float)))
+    v = _finite("vmax", np.asarray(vmax, float), "a positive speed")
+    a = _finite("amax", np.asarray(amax, float), "a positive acceleration") * (1.0 - blend)
+    for name, x in (("vmax", v), ("amax", a)):
+        if np.any(x <= 0):
+            raise ValueError(f"{name} must be positive, got {np.ravel(x)[np.argmax(np.ravel(x <= 0))]:g}")
     cruise = np.maximum(d / v, np.sqrt(d / a))        # duration - ramp_time
     with np.errstate(invalid="ignore", divide="ignore"):
         ramp = np.where(cruise > 0, (d / a) / np.where(cruise > 0, cruise, 1.0), 0.0)
