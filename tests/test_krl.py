@@ -255,3 +255,12 @@ def test_the_program_model_builds_every_command():
 def test_go_home_without_home_is_an_error():
     with pytest.raises(ProgramError, match="GO HOME before any HOME AXIS"):
         Program("X").ptp([0, -90, 90, 0, 0, 0]).go_home().resolve()
+
+
+@pytest.mark.parametrize("module", ["program", "inputfmt", "emit", "parse", "replay", "geometry", "verify"])
+def test_docstring_examples(module):
+    import doctest
+    import importlib
+    mod = importlib.import_module(f"kr5lib.krl.{module}")
+    result = doctest.testmod(mod)
+    assert result.attempted > 0 and result.failed == 0

@@ -84,7 +84,7 @@ def cycloid_steps(q0_deg, qf_deg, duration_s, steps):
     arithmetic, in the same order, as the runtime loop that :func:`emit` writes.
 
     >>> pts, pct = cycloid_steps([0, 0, 60, 0, 0, 0], [0, 0, 120, 0, 0, 0], 3.0, 100)
-    >>> pts[-1, 2], pct[49, 2], pct[0, 2]
+    >>> float(pts[-1, 2]), int(pct[49, 2]), int(pct[0, 2])
     (120.0, 13, 1)
     """
     q0 = np.asarray(q0_deg, float)

@@ -42,8 +42,8 @@ The controller model and its ASSUMPTIONS (the real KR C2 is not published in thi
 >>> d = tempfile.mkdtemp()
 >>> src, _ = write_program(Program("DEMO").home([0, -90, 90, 0, 0, 0]).ptp([30, -90, 90, 0, 0, 0], 50), d)
 >>> log = replay(src)
->>> log.axes[-1, 0], round(log.t[-1], 3) >= 0.5
-(30.0, True)
+>>> float(log.axes[-1, 0]), round(log.duration, 4)      # 30 deg at 96 deg/s, ramps of 0.125 s
+(30.0, 0.4375)
 """
 from __future__ import annotations
 
