@@ -60,6 +60,30 @@ def shade_violations(ax, violations, axis=None, kinds=None):
     return ax
 
 
+def _mark_impulses(ax, t, profiles):
+    """Where an acceleration jumps, the jerk is an impulse: mark it with a triangle at the edge."""
+    found = False
+    lo, hi = ax.get_ylim()
+    step = 0.07 * (hi - lo)
+    stacked = {}                                   # several profiles may jump at the same time
+    for k, p in enumerate(profiles.values()):
+        qdd = np.asarray(p.qdd, float)
+        if qdd.ndim != 1:
+            continue
+        jump = np.diff(qdd)
+        big = np.abs(jump) > 0.2 * max(np.max(np.abs(qdd)), 1e-300)
+        for i in np.flatnonzero(big):
+            up = jump[i] > 0
+            n = stacked.setdefault((round(float(t[i]), 3), up), 0)
+            stacked[(round(float(t[i]), 3), up)] = n + 1
+            y = hi - n * step if up else lo + n * step
+            ax.plot([t[i]], [y], "^" if up else "v", color=f"C{k}", ms=7, clip_on=False, zorder=5)
+            found = True
+    ax.set_ylim(lo, hi)
+    if found:
+        ax.set_title("jerk (triangles: impulses)")
+
+
 def compare_profiles(t, profiles, unit="deg", limits=None, quantities=("q", "qd", "qdd", "qddd"),
                      title=None, figsize=None):
     """Position, velocity, acceleration and jerk of several profiles side by side.
@@ -83,6 +107,8 @@ def compare_profiles(t, profiles, unit="deg", limits=None, quantities=("q", "qd"
             b = limits[field]
             lo, hi = (-b, b) if np.ndim(b) == 0 else b
             limit_band(ax, lo, hi, label="limit")
+        if field == "qddd":
+            _mark_impulses(ax, t, profiles)
     axs[0][0].legend(fontsize=8, loc="best")
     if title:
         fig.suptitle(title)

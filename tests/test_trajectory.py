@@ -491,6 +491,15 @@ def test_plots_label_every_axis_with_its_unit_and_shade_limits_and_violations():
     assert lo < -35 and hi > 35                      # both limits of the band are in view
     plt.close(fig)
 
+    # the trapezoid's jerk is four impulses, marked on the jerk panel; the quintic has none
+    fig = plots.compare_profiles(t, {"trapezoid": tr.trapezoid(60, 120, 3.0, t)})
+    marks = [ln for ln in fig.axes[3].get_lines() if ln.get_marker() in ("^", "v")]
+    assert sorted(float(m.get_xdata()[0]) for m in marks) == pytest.approx([0.0, 1.0, 2.0, 3.0], abs=0.02)
+    plt.close(fig)
+    fig = plots.compare_profiles(t, {"quintic": tr.quintic(60, 120, 3.0, t)})
+    assert not [ln for ln in fig.axes[3].get_lines() if ln.get_marker() in ("^", "v")]
+    plt.close(fig)
+
     t = np.linspace(0, 1, 201)
     p = tr.cycloid(kuka.HOME, [0, 80, 90, 0, 0, 0], 1.0, t)
     found = tr.check_limits(t, p)
