@@ -70,14 +70,21 @@ def _mark_impulses(ax, t, profiles):
         qdd = np.asarray(p.qdd, float)
         if qdd.ndim != 1:
             continue
-        jump = np.diff(qdd)
+        # a profile sampled from its very start (or to its very end) at rest jumps from (to) 0
+        qd = np.asarray(p.qd, float)
+        at_rest = np.abs(qd[[0, -1]]) <= 1e-12 * max(np.max(np.abs(qd)), 1e-300)
+        before = qdd[0] * 0 if at_rest[0] else qdd[0]
+        after = qdd[-1] * 0 if at_rest[1] else qdd[-1]
+        jump = np.diff(np.concatenate([[before], qdd, [after]]))
+        times = np.concatenate([[t[0]], t[:-1] + np.diff(t) / 2, [t[-1]]])
         big = np.abs(jump) > 0.2 * max(np.max(np.abs(qdd)), 1e-300)
         for i in np.flatnonzero(big):
             up = jump[i] > 0
-            n = stacked.setdefault((round(float(t[i]), 3), up), 0)
-            stacked[(round(float(t[i]), 3), up)] = n + 1
+            key = (round(float(times[i]), 3), up)
+            n = stacked.get(key, 0)
+            stacked[key] = n + 1
             y = hi - n * step if up else lo + n * step
-            ax.plot([t[i]], [y], "^" if up else "v", color=f"C{k}", ms=7, clip_on=False, zorder=5)
+            ax.plot([times[i]], [y], "^" if up else "v", color=f"C{k}", ms=7, clip_on=False, zorder=5)
             found = True
     ax.set_ylim(lo, hi)
     if found:
