@@ -287,6 +287,27 @@ def test_slerp_turns_uniformly_between_its_ends():
     assert np.allclose(R @ np.swapaxes(R, -1, -2), np.eye(3), atol=1e-12)
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.tuples(st.floats(-180, 180), st.floats(-90, 90), st.floats(-180, 180)),
+       st.tuples(st.floats(-180, 180), st.floats(-90, 90), st.floats(-180, 180)))
+def test_slerp_ends_exactly_and_stays_a_rotation_for_any_pair(abc0, abc1):
+    R0, R1 = kuka.abc_to_matrix(abc0), kuka.abc_to_matrix(abc1)
+    R = tr.slerp(R0, R1, np.linspace(0, 1, 11))
+    assert np.allclose(R[0], R0, atol=1e-9) and np.allclose(R[-1], R1, atol=1e-9)
+    assert np.allclose(R @ np.swapaxes(R, -1, -2), np.eye(3), atol=1e-9)
+    steps = rot_angle(R[:-1], R[1:])
+    assert np.allclose(steps, steps[0], atol=1e-7)            # uniform, the shorter way (<= 180 deg)
+    assert np.sum(steps) <= np.pi + 1e-9
+
+
+def test_slerp_through_a_half_turn():
+    R0 = np.eye(3)
+    R1 = np.diag([1.0, -1.0, -1.0])                            # 180 deg about x
+    R = tr.slerp(R0, R1, [0.5])[0]
+    assert np.allclose(R, [[1, 0, 0], [0, 0, -1], [0, 1, 0]], atol=1e-12) or \
+        np.allclose(R, [[1, 0, 0], [0, 0, 1], [0, -1, 0]], atol=1e-12)
+
+
 def test_circle_through_three_points_and_collinear_points_rejected():
     c = tr.circle_through([500, 0, 800], [600, 100, 800], [700, 0, 800])
     assert np.allclose(c.centre, [600, 0, 800]) and c.radius == pytest.approx(100)
