@@ -14,6 +14,8 @@ export JUPYTER_RUNTIME_DIR := $(CURDIR)/.cache/jupyter/runtime
 export IPYTHONDIR          := $(CURDIR)/.cache/ipython
 export MPLCONFIGDIR        := $(CURDIR)/.cache/matplotlib
 export PIP_CACHE_DIR       := $(or $(TMPDIR),/tmp)/kr5-olp-pip-cache
+export XDG_CACHE_HOME      := $(CURDIR)/.cache/xdg
+export XDG_CONFIG_HOME     := $(CURDIR)/.cache/xdg-config
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 
 ROOT_FLAG := $(if $(filter 0,$(shell id -u)),--allow-root,)

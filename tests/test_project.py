@@ -72,7 +72,7 @@ def test_make_lab_serves_the_notebooks_on_localhost(tmp_path):
 def test_config_dirs_point_into_the_project_or_temp():
     text = (ROOT / "Makefile").read_text()
     for var in ("JUPYTER_CONFIG_DIR", "JUPYTER_DATA_DIR", "JUPYTER_RUNTIME_DIR", "IPYTHONDIR", "MPLCONFIGDIR",
-                "PIP_CACHE_DIR"):
+                "PIP_CACHE_DIR", "XDG_CACHE_HOME", "XDG_CONFIG_HOME"):
         assert re.search(rf"export {var}\s*:=\s*\$\((CURDIR|or \$\(TMPDIR\),/tmp)\)", text), var
     # under `make test` the variables are set for this very process
     if os.environ.get("JUPYTER_CONFIG_DIR"):
