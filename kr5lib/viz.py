@@ -25,9 +25,11 @@ API (lengths in mm and angles in deg at this boundary, like kr5lib.kuka):
     view.set_axes(axes_deg, name="kr5")     # move a robot (pushed live if shown); joints out of
                                             # Table 4.1 limits glow red
     view.frames(T_mm, labels, name="frames", scale_mm=100)   # labelled triads, T (k, 4, 4) in mm
+    view.dh_frames(axes_deg)                # DH frames 0..6 of the KR 5 arc on the robot (ch. 01)
+    view.dh_chain(chain, theta_rad)         # any kr5lib.dh chain (the 2R arm): triads and sticks
     view.target(pose_mm, name="target")     # a target frame: X,Y,Z,A,B,C or a 4x4 (mm)
     view.trace(points_mm, name="trace")     # a polyline, e.g. the TCP path (N, 3)
-    view.points(points_mm, colors=None, name="points", size_mm=12)   # workspace points
+    view.points(points_mm, colors=None, name="points", size_mm=25)   # workspace points
     view.animate(times_s, axes_deg, name="kr5", trace=True)          # play controls in the panel
     view.camera(position_mm, target_mm)     # where the camera looks from and at
     view.show() / view.html(standalone=False) / view.save("view.html") / view.size_bytes()
@@ -340,6 +342,62 @@ class View:
             self._triad(f"/{name.strip('/')}/{_safe(label)}", T_i, label, scale_mm)
         return self
 
+    def dh_frames(self, axes_deg, name="dh", scale_mm=150.0, links=True):
+        """The DH frames 0..6 of the KR 5 arc (kr5lib.dh.KR5_ARC, seed Table 2.1 with alpha5 =
+        -90 deg) at the controller axes axes_deg, as labelled triads, joined by grey sticks.
+
+        The angles go through kuka.axes_to_dh (seed Table 4.2), so the triads sit on the
+        robot drawn at the same axes: frame i's z axis is the axis of joint i + 1.
+
+        Example:
+            >>> v = View().robot([0, -90, 90, 0, 0, 0]).dh_frames([0, -90, 90, 0, 0, 0])
+            >>> ("o", "/dh/6/x") in v._cmds
+            True
+        """
+        from kr5lib import dh, kuka
+
+        return self.dh_chain(dh.KR5_ARC, kuka.axes_to_dh(np.asarray(axes_deg, float)), name=name,
+                             scale_mm=scale_mm, links=links)
+
+    def dh_chain(self, chain, theta_rad, name="chain", scale_mm=150.0, links=True, offset_mm=(0, 0, 0)):
+        """Any DH chain (kr5lib.dh.DHChain, lengths in m) at joint angles theta_rad: its frames
+        0..n as labelled triads (eq. 2.1 products) and, with links=True, a stick from each frame
+        origin to the next, e.g. the planar 2R arm of chapter 01.
+
+        Example:
+            >>> from kr5lib import dh
+            >>> v = View().dh_chain(dh.PLANAR_2R, [0.3, 0.5], name="arm")
+            >>> ("o", "/arm/2/label") in v._cmds
+            True
+        """
+        F = np.array(chain.frames(np.asarray(theta_rad, float)), dtype=float)
+        F[..., :3, 3] = F[..., :3, 3] * 1000.0 + np.asarray(offset_mm, float)
+        name = name.strip("/")
+        self.frames(F, [str(i) for i in range(len(F))], name=name, scale_mm=scale_mm)
+        if links:
+            for i in range(len(F) - 1):
+                self._stick(f"/{name}_links/{i + 1}", F[i, :3, 3], F[i + 1, :3, 3], radius_mm=0.08 * scale_mm)
+        return self
+
+    def _stick(self, path, p0_mm, p1_mm, radius_mm=10.0, color=(0.55, 0.57, 0.6)):
+        p0, p1 = np.asarray(p0_mm, float) / 1000.0, np.asarray(p1_mm, float) / 1000.0
+        d = p1 - p0
+        length = float(np.linalg.norm(d))
+        if length < 1e-9:          # frames at one point (the wrist centre): no stick
+            return
+        y = d / length                                     # meshcat cylinders stand along y
+        helper = np.array([1.0, 0, 0]) if abs(y[0]) < 0.9 else np.array([0, 0, 1.0])
+        x = np.cross(y, helper)
+        x /= np.linalg.norm(x)
+        z = np.cross(x, y)
+        M = np.eye(4)
+        M[:3, :3] = np.column_stack([x, y, z])
+        M[:3, 3] = (p0 + p1) / 2
+        cyl = {"type": "CylinderGeometry", "radiusTop": radius_mm / 1000.0, "radiusBottom": radius_mm / 1000.0,
+               "height": length, "radialSegments": 16}
+        self._set_object(path, _object(path, cyl, _phong(color)))
+        self._set_transform(path, M)
+
     def _triad(self, path, T_mm, label, scale_mm):
         s = scale_mm / 1000.0
         r = max(s * 0.035, 0.002)
@@ -397,7 +455,7 @@ class View:
         self._set_object("/" + name.strip("/"), _object(name, geometry, material, kind="Line"))
         return self
 
-    def points(self, points_mm, colors=None, name="points", size_mm=12.0):
+    def points(self, points_mm, colors=None, name="points", size_mm=25.0):
         """Points (N, 3) in mm, coloured per point (N, 3 in 0..1) or all blue; e.g. the workspace.
 
         Example:

@@ -427,3 +427,28 @@ def test_solutions_view_places_a_robot_per_solution_and_skips_missing_branches()
         flange = model.flange_matrix(sols[k])[:3, 3] + off
         target = transform_of(view, f"/targets/sol{k}")[:3, 3] * 1000
         assert np.allclose(flange, target, atol=1e-6)
+
+
+def test_dh_frames_sit_on_the_robot():
+    from kr5lib import dh
+
+    q = [20.0, -70.0, 100.0, 30.0, 40.0, 60.0]
+    view = viz.View().robot(q).dh_frames(q)
+    F = dh.KR5_ARC.frames(kuka.axes_to_dh(q))
+    for i in range(7):
+        assert np.allclose(transform_of(view, f"/dh/{i}"), F[i], atol=1e-12)
+    # the DH wrist centre (frame 4 and 5 origin) is where the robot's wrist link turns about A5
+    assert np.allclose(F[5, :3, 3], transform_of(view, "/kr5/wrist")[:3, 3], atol=1e-9)
+    # a stick from each frame origin to the next, except 4 -> 5 which share the wrist centre
+    sticks = sorted(k[1] for k in view._cmds if k[0] == "o" and k[1].startswith("/dh_links/"))
+    assert sticks == [f"/dh_links/{i}" for i in (1, 2, 3, 4, 6)]
+
+
+def test_points_carry_their_colours():
+    P = np.random.default_rng(2).uniform(-1000, 1000, (30, 3))
+    C = np.random.default_rng(3).uniform(0, 1, (30, 3))
+    obj = [c for c in commands(viz.View().points(P, C)) if c.get("path") == "/meshcat/points"][0]["object"]
+    attrs = obj["geometries"][0]["data"]["attributes"]
+    pos = np.frombuffer(attrs["position"]["array"].data, np.float32).reshape(30, 3)
+    col = np.frombuffer(attrs["color"]["array"].data, np.float32).reshape(30, 3)
+    assert np.allclose(pos, P / 1000, atol=1e-6) and np.allclose(col, C, atol=1e-6)
