@@ -786,7 +786,10 @@ def _report(kind, axis, t, excess, values, limits, describe, when=_seconds):
     as "from t = 0.100 s to 0.200 s" and "t = 0.150 s" (or sample numbers, ``when=_sample``).
     """
     out = []
-    for a, b in _runs(excess > 0):
+    broken = excess > 0
+    if not broken.any():                   # the usual case: nothing to report, nothing to scan
+        return out
+    for a, b in _runs(broken):
         k = a + int(np.argmax(excess[a:b + 1]))
         lim = float(np.broadcast_to(limits, np.shape(values))[k])
         span = f"at {when(t[a])}" if a == b else f"from {when(t[a])} to {when(t[b])}"
@@ -968,11 +971,15 @@ def path_axes(frames, start_axes_deg, t=None, wrist_tol_deg=1.0, elbow_tol_deg=1
                             jump_deg, lambda sp, k, v, L, nm=names[i]:
                             f"{nm} jumps by {v:.2f} deg in one sample step ({sp}, more than "
                             f"{L:g} deg per step): the branch changes at a singularity", w)
-    held = axes[np.maximum.accumulate(np.where(~missing, np.arange(n), 0))]   # no NaN
-    problems += [v for v in check_limits(t, held, qd=np.zeros((n, 6)), qdd=np.zeros((n, 6)),
-                                         when=w) if v.kind == "range"]
-    if timed:
-        problems += [v for v in check_limits(t, axes, speed=speed, amax=amax) if v.kind != "range"]
+    # ranges on the samples that exist (held over gaps); speeds and accelerations only with times,
+    # from the samples as they are (NaN where unreachable, which reports nothing there)
+    held = axes[np.maximum.accumulate(np.where(~missing, np.arange(n), 0))]
+    if timed and n > 1:
+        qd = np.gradient(axes, t, axis=0)
+        qdd = np.gradient(qd, t, axis=0)
+    else:
+        qd = qdd = np.zeros((n, 6))
+    problems += check_limits(t, held, qd=qd, qdd=qdd, speed=speed, amax=amax, when=w)
     problems.sort(key=lambda v: v.t_start)
     _, turn = kuka.status_turn(np.nan_to_num(axes))
     return PathAxes(t, axes, int(S), np.asarray(turn), problems)
