@@ -18,7 +18,7 @@ Only this module imports pinocchio, and only inside `load`, so that
 Example:
     >>> from kr5lib import model
     >>> T = model.link_frames([0, -90, 90, 0, 0, 0])   # (8, 4, 4), metres
-    >>> (T[-1][:3, 3] * 1000).round(1).tolist()        # the flange at HOME, mm
+    >>> ((T[-1][:3, 3] * 1000).round(1) + 0.0).tolist()        # the flange at HOME, mm
     [915.0, 0.0, 1120.0]
 """
 from __future__ import annotations
@@ -130,7 +130,7 @@ def link_frames(axes_deg):
 
     Example:
         >>> T = link_frames([0, 0, 0, 0, 0, 0])
-        >>> (T[7, :3, 3] * 1000).round(3).tolist()
+        >>> ((T[7, :3, 3] * 1000).round(3) + 0.0).tolist()
         [1515.0, 0.0, 520.0]
     """
     axes = np.deg2rad(_as_axes_deg(axes_deg))
@@ -154,7 +154,7 @@ def flange_matrix(axes_deg):
     The same units as kuka.forward_matrix, so the two can be compared directly.
 
     Example:
-        >>> flange_matrix([0, -90, 90, 0, 0, 0])[:3, 3].round(6).tolist()
+        >>> (flange_matrix([0, -90, 90, 0, 0, 0])[:3, 3].round(6) + 0.0).tolist()
         [915.0, 0.0, 1120.0]
     """
     T = link_frames(axes_deg)[..., 7, :, :].copy()
@@ -281,7 +281,7 @@ def forward_matrix(axes_deg, frame="flange", urdf_path=URDF_PATH):
     table of seed Table 2.1 and the angle map of Table 4.2).
 
     Example:
-        >>> forward_matrix([0, 0, 0, 0, 0, 0])[:3, 3].round(6).tolist()
+        >>> (forward_matrix([0, 0, 0, 0, 0, 0])[:3, 3].round(6) + 0.0).tolist()
         [1515.0, 0.0, 520.0]
     """
     import pinocchio as pin

@@ -1,29 +1,32 @@
 """3D views of the KR 5 arc in meshcat, live in JupyterLab and intact in a static export.
 
-A `View` is a recorded meshcat scene: every call (the robot at some axes, a
-frame, a trace, an animation) becomes a meshcat command, kept in the view.
-Displaying the view (the last expression of a cell, or `view.show()`) writes
-the whole scene into the notebook as HTML that draws itself with meshcat's
-own viewer script, with no server behind it: it looks the same in a running
-JupyterLab, in a saved notebook and in its HTML export (nbconvert). After it
-is shown, further calls on the view are pushed to the page while the kernel
-runs (sliders of `jog` use this), and `view.show()` again writes a fresh
-snapshot for the export.
+The seed watched its programs run on a SimMechanics model (section 4.2.1, Fig. 4.8); the
+course does it in meshcat. A `View` is a recorded meshcat scene: every call (the robot at
+some axes, a frame, a trace, an animation) becomes a meshcat command kept in the view.
+Displaying the view (the last expression of a cell, or `view.show()`) writes the whole
+scene into the notebook as HTML that draws itself with meshcat's own viewer script, with
+no server behind it, so it looks the same in a running JupyterLab, in a saved notebook and
+in its HTML export (nbconvert).
 
-meshcat's viewer script is about 0.85 MB. It goes into the page once per
-kernel session (with the first view shown); later views carry only their
-scene (the robot's meshes are about 0.2 MB). `View.html(standalone=True)` and
-`View.save(path)` write a complete page with the script, for a browser or a
-file. A live meshcat server is optional (`View.serve()`, a separate browser
-tab): it is a child process that dies with its kernel, even when the kernel is
-killed outright (Linux PR_SET_PDEATHSIG, and a watchdog on the parent pid).
+Live: `jog()` shows a view with six sliders; each move runs `set_axes` in the kernel, which
+sends the seven new link transforms to the page through a small ipywidgets channel (about
+65 ms from slider to redraw in bench/viz.py). Other changes to a view after it was shown
+appear when it is shown again (`view.show()`, or `view` as the last line of a cell).
+
+Size: meshcat's viewer script is 0.85 MB; it goes into the page once per kernel session,
+with the first view shown. A view then carries only its scene: one robot 0.25 MB (the
+meshes, base64), eight robots 0.35 MB (every robot in a page is a copy of one hidden set
+of meshes), a 10 s animation about 0.26 MB more. `View.save(path)` writes a standalone page.
+
+A live meshcat server is optional (`view.serve()` returns its URL for a separate tab): it
+is a child process that dies with its kernel even when the kernel is killed outright, as
+nbval does (PR_SET_PDEATHSIG on Linux, and a watchdog on the parent pid).
 
 API (lengths in mm and angles in deg at this boundary, like kr5lib.kuka):
 
-    view = View(height=420)                 # an empty scene: floor grid, lights, a camera
+    view = View(height=420)                 # floor grid, lights, camera; nothing else yet
     view.robot(axes_deg, name="kr5", color=None, opacity=1.0, offset_mm=(0, 0, 0), limits=True)
-    view.set_axes(axes_deg, name="kr5")     # move a robot (pushed live if shown); joints out of
-                                            # Table 4.1 limits glow red
+    view.set_axes(axes_deg, name="kr5")     # move a robot; joints outside Table 4.1 glow red
     view.frames(T_mm, labels, name="frames", scale_mm=100)   # labelled triads, T (k, 4, 4) in mm
     view.dh_frames(axes_deg)                # DH frames 0..6 of the KR 5 arc on the robot (ch. 01)
     view.dh_chain(chain, theta_rad)         # any kr5lib.dh chain (the 2R arm): triads and sticks
@@ -31,12 +34,14 @@ API (lengths in mm and angles in deg at this boundary, like kr5lib.kuka):
     view.trace(points_mm, name="trace")     # a polyline, e.g. the TCP path (N, 3)
     view.points(points_mm, colors=None, name="points", size_mm=25)   # workspace points
     view.animate(times_s, axes_deg, name="kr5", trace=True)          # play controls in the panel
-    view.camera(position_mm, target_mm)     # where the camera looks from and at
-    view.show() / view.html(standalone=False) / view.save("view.html") / view.size_bytes()
-    show(axes_deg)                          # one robot, shown
-    solutions(axes_deg_list)                # several robots side by side (the 8 IK branches)
-    jog(axes_deg)                           # six sliders A1..A6 moving a shown view
-    simulate(moves, start_deg)              # animate a program of PTP/LIN/CIRC moves
+    view.camera(position_mm, target_mm, fov_deg=45)
+    view.delete("/trace"); view.show(); view.html(standalone=False); view.save("view.html")
+    view.size_bytes(); view.serve()
+    show(axes_deg)                          # one robot, shown; returns the View
+    solutions(axes_deg_list, target_pose_mm=None)  # robots side by side (the 8 IK branches, Fig. 2.1)
+    jog(axes_deg)                           # six sliders A1..A6 moving a shown view: (view, box)
+    sample_moves([PTP(..), LIN(..), CIRC(..)], start_deg)   # -> Motion(t, axes_deg, flange_mm, ...)
+    simulate(moves, start_deg)              # the Motion animated: (view, motion)
 
 Example:
     >>> from kr5lib import viz
@@ -164,6 +169,8 @@ class View:
         self._sinks = []         # live receivers: the page channel, a meshcat server
         self._shown = False
         self._batch = None
+        self._version = 0        # counts recorded commands, to tell a changed scene
+        self._displayed = None   # (cell execution count, version) of the last display
         top, bottom = background     # 0..255 per channel; meshcat's viewer wants 0..1
         self._set_property("/Background", "top_color", [c / 255.0 for c in top])
         self._set_property("/Background", "bottom_color", [c / 255.0 for c in bottom])
@@ -177,6 +184,7 @@ class View:
     # --- the command record ---------------------------------------------------------------
     def _put(self, key, cmd):
         packed = umsgpack.packb(cmd)
+        self._version += 1
         if key[0] == "d":
             self._cmds.pop(key, None)      # a delete goes after what it deletes
         self._cmds[key] = packed
@@ -564,16 +572,28 @@ class View:
 
     def _repr_html_(self):
         global _SCRIPT_SENT
+        if self._displayed == (_execution_count(), self._version):
+            return None        # shown by show() in this very cell and unchanged: not twice
         fragment = self.html(script=not _SCRIPT_SENT)
         _SCRIPT_SENT = True
+        self._displayed = (_execution_count(), self._version)
         self._attach_page()
         return fragment
+
+    def __repr__(self):
+        robots = ", ".join(self._robots) or "no robot"
+        anim = ", animated" if ("a",) in self._cmds else ""
+        return f"<kr5lib.viz.View {self.id}: {robots}{anim}, {self.size_bytes() / 1e3:.0f} kB>"
 
     def show(self):
         """Display the view (a snapshot of the scene now) in the notebook; returns None."""
         from IPython.display import HTML, display
 
-        display(HTML(self._repr_html_()))
+        fragment = self._repr_html_()
+        if fragment is None:            # already shown in this cell as it is
+            self._displayed = None
+            fragment = self._repr_html_()
+        display(HTML(fragment))
 
     # --- live updates -------------------------------------------------------------------------
     def _attach_page(self):
@@ -972,6 +992,11 @@ class Motion(namedtuple("Motion", "t axes_deg flange_mm segments problems")):
     def ok(self):
         return not self.problems
 
+    def __repr__(self):
+        kinds = " ".join(k for k, _, _ in self.segments)
+        return (f"Motion({len(self.t)} samples over {self.t[-1]:.3f} s: {kinds}; "
+                f"{len(self.problems)} problem{'s' if len(self.problems) != 1 else ''})")
+
 
 _ORI_DEG_S = 90.0       # orientation speed used to time a LIN/CIRC that mostly turns the flange
 
@@ -1089,6 +1114,17 @@ def simulate(moves, start_deg=HOME_DEG, view=None, name="kr5", dt_s=0.02, displa
     if display and _in_kernel():
         view.show()
     return view, motion
+
+
+def _execution_count():
+    """The number of the cell being run (None outside IPython)."""
+    try:
+        from IPython import get_ipython
+
+        ip = get_ipython()
+        return None if ip is None else ip.execution_count
+    except ImportError:
+        return None
 
 
 def _in_kernel():

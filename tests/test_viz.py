@@ -363,6 +363,9 @@ def test_html_export_of_an_executed_notebook_shows_its_views(tmp_path):
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+    # viz.show() as a cell's last expression displays its view once, not twice
+    views = [sum("kr5-view" in o.get("data", {}).get("text/html", "") for o in c.outputs) for c in nb.cells]
+    assert views == [1, 1]
     body, _ = HTMLExporter(template_name="lab").from_notebook_node(nb)
     assert body.count("(function(define, module, exports){") == 1    # the viewer script once
     page = tmp_path / "export.html"
