@@ -259,7 +259,7 @@ def link_triangles(link):
 
     Example:
         >>> link_triangles("base").shape
-        (60, 3, 3)
+        (184, 3, 3)
     """
     T = model.link_frames(np.zeros(6))[LINKS.index(link) if link in LINKS else 0]
     R, t = np.round(T[:3, :3]), np.round(T[:3, 3], 9)
