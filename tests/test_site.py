@@ -1,0 +1,204 @@
+"""The static site (python -m kr5lib.site): pages that show their plots and 3D views with no kernel.
+
+The site is built for two chapters with 3D views, then opened in headless Chromium through its
+DevTools protocol: every view must start its viewer, draw into a WebGL canvas and show the robot
+(orange pixels in a screenshot of the view), with no script error on the page and nothing
+fetched from the network.
+"""
+import base64
+import io
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
+FLAGS = ["--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         "--no-first-run", "--hide-scrollbars", "--mute-audio"]
+PAGES = ["00_introduction", "04_inverse_kinematics_6r"]
+
+pytestmark = pytest.mark.browser
+
+
+def notebook_env(tmp: Path) -> dict:
+    env = dict(os.environ, PYDEVD_DISABLE_FILE_VALIDATION="1")
+    for var, sub in (("JUPYTER_CONFIG_DIR", "jupyter/config"), ("JUPYTER_DATA_DIR", "jupyter/data"),
+                     ("JUPYTER_RUNTIME_DIR", "jupyter/runtime"), ("IPYTHONDIR", "ipython"),
+                     ("MPLCONFIGDIR", "matplotlib")):
+        env[var] = str(tmp / sub)
+        Path(env[var]).mkdir(parents=True, exist_ok=True)
+    return env
+
+
+@pytest.fixture(scope="module")
+def site():
+    tmp = Path(tempfile.mkdtemp(prefix="kr5-site-test-"))
+    out = tmp / "site"
+    nbs = [str(ROOT / "notebooks" / f"{p}.ipynb") for p in PAGES]
+    proc = subprocess.run([sys.executable, "-m", "kr5lib.site", str(out), "--notebooks", *nbs],
+                          cwd=tmp, env=notebook_env(tmp / "state"), capture_output=True, text=True, timeout=300)
+    yield proc, out
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+class Page:
+    """One headless Chromium with one page, driven through the DevTools protocol."""
+
+    def __init__(self, width=1100, height=900):
+        import websocket
+
+        self.profile = tempfile.mkdtemp(prefix="kr5-chromium-")
+        self.proc = subprocess.Popen(
+            [CHROMIUM, *FLAGS, f"--user-data-dir={self.profile}", f"--window-size={width},{height}",
+             "--remote-debugging-port=0", "about:blank"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+            env=dict(os.environ, HOME=self.profile))
+        port_file = Path(self.profile) / "DevToolsActivePort"
+        deadline = time.monotonic() + 30
+        while not (port_file.exists() and port_file.read_text().strip()):
+            if time.monotonic() > deadline or self.proc.poll() is not None:
+                self.close()
+                raise RuntimeError("chromium did not open its DevTools port")
+            time.sleep(0.1)
+        port = int(port_file.read_text().split()[0])
+        targets = json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=10))
+        page = next(t for t in targets if t["type"] == "page")
+        self.ws = websocket.create_connection(page["webSocketDebuggerUrl"], timeout=60, suppress_origin=True)
+        self.next_id = 0
+        self.events = []
+        for domain in ("Page", "Runtime", "Network", "Log"):
+            self.call(f"{domain}.enable")
+
+    def call(self, method, **params):
+        self.next_id += 1
+        self.ws.send(json.dumps({"id": self.next_id, "method": method, "params": params}))
+        while True:
+            msg = json.loads(self.ws.recv())
+            if msg.get("id") == self.next_id:
+                if "error" in msg:
+                    raise RuntimeError(f"{method}: {msg['error']}")
+                return msg.get("result", {})
+            self.events.append(msg)
+
+    def evaluate(self, js):
+        r = self.call("Runtime.evaluate", expression=js, returnByValue=True, awaitPromise=True)
+        if "exceptionDetails" in r:
+            raise RuntimeError(f"{js[:80]}: {r['exceptionDetails']}")
+        return r["result"].get("value")
+
+    def open(self, url, settle_s=2.0):
+        self.call("Page.navigate", url=url)
+        deadline = time.monotonic() + 60
+        while self.evaluate("document.readyState") != "complete":
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"{url} did not load")
+            time.sleep(0.2)
+        time.sleep(settle_s)
+
+    def screenshot(self, clip):
+        data = self.call("Page.captureScreenshot", format="png", clip=dict(clip, scale=1),
+                         captureBeyondViewport=True)["data"]
+        return Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB")
+
+    def problems(self):
+        """Script errors and requests to the network seen so far."""
+        out = []
+        for e in self.events:
+            m, p = e.get("method"), e.get("params", {})
+            if m == "Runtime.exceptionThrown":
+                out.append("exception: " + json.dumps(p.get("exceptionDetails", {}))[:500])
+            elif m == "Log.entryAdded" and p.get("entry", {}).get("level") == "error":
+                out.append("console: " + p["entry"].get("text", "")[:300])
+            elif m == "Network.requestWillBeSent":
+                url = p.get("request", {}).get("url", "")
+                if re.match(r"https?://", url):
+                    out.append("network request: " + url)
+        return out
+
+    def close(self):
+        try:
+            self.ws.close()
+        except Exception:
+            pass
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGKILL)        # the session we started, nothing else
+        self.proc.wait(timeout=10)
+        shutil.rmtree(self.profile, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if not (Path(CHROMIUM).is_file() and os.access(CHROMIUM, os.X_OK)):
+        pytest.fail(f"{CHROMIUM} is missing: install Debian's chromium (the browser checks need it)")
+    page = Page()
+    yield page
+    page.close()
+
+
+def test_the_site_builds_every_page_and_an_index(site):
+    proc, out = site
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
+    index = (out / "index.html").read_text()
+    for p in PAGES:
+        assert (out / f"{p}.html").is_file()
+        assert f'href="{p}.html"' in index
+
+
+def test_pages_fetch_nothing_from_the_network(site):
+    _, out = site
+    for p in PAGES:
+        text = (out / f"{p}.html").read_text()
+        assert not re.findall(r'<script[^>]+src="https?://', text)
+        assert not re.findall(r'<link[^>]+href="https?://', text)
+
+
+def test_plots_are_embedded_as_images(site):
+    _, out = site
+    text = (out / "00_introduction.html").read_text()
+    assert len(re.findall(r'<img[^>]+src="data:image/png;base64,', text)) >= 2
+
+
+def _views(page):
+    return page.evaluate("""Array.from(document.querySelectorAll('.kr5-view')).map(function(v){
+        v.scrollIntoView(); var r = v.getBoundingClientRect(); var inner = v.querySelector('[data-kr5]');
+        return {on: !!inner && inner.getAttribute('data-kr5') === 'on', canvas: !!v.querySelector('canvas'),
+                x: r.left + window.scrollX, y: r.top + window.scrollY, w: r.width, h: r.height}; })""")
+
+
+def _robot_pixels(img):
+    a = np.asarray(img).astype(int)
+    r, g, b = a[..., 0], a[..., 1], a[..., 2]
+    orange = (r > 170) & (g > 50) & (g < 170) & (b < 90)        # the robot's default colour
+    return int(orange.sum()), len(np.unique(a.reshape(-1, 3), axis=0))
+
+
+@pytest.mark.parametrize("name", PAGES)
+def test_every_3d_view_renders_the_robot_without_a_kernel(site, browser, name, tmp_path):
+    _, out = site
+    browser.events.clear()
+    browser.open((out / f"{name}.html").resolve().as_uri(), settle_s=3.0)
+    views = _views(browser)
+    assert views, f"{name}: no 3D view on the page"
+    for k, v in enumerate(views):
+        assert v["on"] and v["canvas"], f"{name}: view {k} did not start its viewer: {v}"
+        browser.evaluate(f"document.querySelectorAll('.kr5-view')[{k}].scrollIntoView()")
+        time.sleep(1.0)
+        img = browser.screenshot({"x": v["x"], "y": v["y"], "width": v["w"], "height": v["h"]})
+        img.save(tmp_path / f"{name}_view{k}.png")
+        robot, colours = _robot_pixels(img)
+        assert colours > 50, f"{name}: view {k} is blank ({colours} colours); see {tmp_path}"
+        assert robot > 300, f"{name}: view {k} shows no robot ({robot} orange pixels); see {tmp_path}"
+    assert browser.problems() == [], f"{name}: {browser.problems()}"
