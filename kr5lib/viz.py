@@ -693,6 +693,8 @@ class Server:
                 raise RuntimeError(f"the meshcat server did not start within {timeout_s} s")
         self.proc.stdout.close()
         self._socket = zmq.Context.instance().socket(zmq.REQ)
+        self._socket.setsockopt(zmq.RCVTIMEO, 5000)     # a dead server must not hang the kernel
+        self._socket.setsockopt(zmq.LINGER, 0)
         self._socket.connect(self.zmq_url)
 
     def alive(self):
@@ -700,12 +702,19 @@ class Server:
 
     def send(self, batch):
         """Forward packed meshcat commands [(cmd or None, packed), ...] to the server."""
+        import zmq
+
         if not self.alive():
             return
         for _, packed in batch:
             cmd = umsgpack.unpackb(packed)
-            self._socket.send_multipart([cmd["type"].encode(), cmd.get("path", "").encode(), packed])
-            self._socket.recv()
+            try:
+                self._socket.send_multipart([cmd["type"].encode(), cmd.get("path", "").encode(), packed])
+                self._socket.recv()
+            except zmq.ZMQError as e:
+                self.stop()
+                raise RuntimeError(f"the meshcat server (pid {self.pid}) stopped answering: {e}; "
+                                   "call view.serve() for a new one") from None
 
     def stop(self):
         """End the server process now."""

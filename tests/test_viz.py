@@ -455,3 +455,20 @@ def test_points_carry_their_colours():
     pos = np.frombuffer(attrs["position"]["array"].data, np.float32).reshape(30, 3)
     col = np.frombuffer(attrs["color"]["array"].data, np.float32).reshape(30, 3)
     assert np.allclose(pos, P / 1000, atol=1e-6) and np.allclose(col, C, atol=1e-6)
+
+
+def test_live_server_follows_the_view_and_stops():
+    view = viz.View().robot()
+    url = view.serve()
+    assert url.startswith("http://127.0.0.1:")
+    server = view.server
+    try:
+        view.set_axes([30, -80, 100, 0, 20, 0])
+        assert server.alive()
+        server._socket.send(b"get_scene")                  # the server's own record of the scene
+        scene = server._socket.recv().decode()
+        assert scene.count("handle_command_bytearray") >= 2 * len(model.LINK_NAMES)
+    finally:
+        server.stop()
+    assert not server.alive()
+    view.set_axes(HOME)                                    # a stopped server is skipped, not waited for
