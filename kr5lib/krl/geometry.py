@@ -34,77 +34,32 @@ def _rot_log(R):
     return w * angle
 
 
-def _rot_exp(w):
-    """Rotation matrices (..., 3, 3) of axis-angle vectors (..., 3) (Rodrigues)."""
-    w = np.asarray(w, float)
-    th = np.linalg.norm(w, axis=-1, keepdims=True)
-    k = np.where(th > 1e-15, w / np.where(th > 1e-15, th, 1.0), 0.0)
-    K = np.zeros(w.shape[:-1] + (3, 3))
-    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
-    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = k[..., 2], -k[..., 1], k[..., 0]
-    s = np.sin(th)[..., None]
-    c = np.cos(th)[..., None]
-    return np.eye(3) + s * K + (1 - c) * (K @ K)
-
-
-def _slerp(R0, R1, s):
-    w = _rot_log(R0.T @ R1)
-    return R0 @ _rot_exp(np.asarray(s, float)[:, None] * w)
-
-
 def orientation_angle_deg(T0, T1):
     """The angle (deg) of the rotation from frame T0 to frame T1."""
     return float(np.degrees(np.linalg.norm(_rot_log(T0[:3, :3].T @ T1[:3, :3]))))
 
 
 def lin_frames(T0, T1, s):
-    """Frames (len(s), 4, 4) along the LIN from T0 to T1 at path fractions s in [0, 1]."""
-    s = np.asarray(s, float)
-    out = np.zeros(s.shape + (4, 4))
-    out[..., 3, 3] = 1.0
-    out[..., :3, 3] = T0[:3, 3] + s[:, None] * (T1[:3, 3] - T0[:3, 3])
-    out[..., :3, :3] = _slerp(T0[:3, :3], T1[:3, :3], s)
-    return out
-
-
-def _circle(p0, pa, p1):
-    """Centre, radius, in-plane unit vectors u, v and the swept angle of the circle p0 -> pa -> p1."""
-    a, b = pa - p0, p1 - p0
-    n = np.cross(a, b)
-    nn = np.dot(n, n)
-    if nn < 1e-6 * max(np.dot(a, a) * np.dot(b, b), 1e-12):
-        raise ValueError("CIRC: start, auxiliary and end points lie on one line (no circle through them)")
-    centre = p0 + (np.dot(a, a) * np.cross(b, n) + np.dot(b, b) * np.cross(n, a)) / (2.0 * nn)
-    r = float(np.linalg.norm(p0 - centre))
-    u = (p0 - centre) / r
-    nz = n / np.sqrt(nn)
-    v = np.cross(nz, u)
-
-    def ang(p):
-        d = p - centre
-        return float(np.arctan2(np.dot(d, v), np.dot(d, u))) % (2 * np.pi)
-
-    return centre, r, u, v, ang(p1)
+    """Frames (len(s), 4, 4) along the LIN from T0 to T1 at path fractions s in [0, 1]
+    (:func:`kr5lib.trajectory.lin`: straight line, slerp orientation)."""
+    from kr5lib import trajectory
+    return trajectory.lin(T0, T1, np.clip(np.asarray(s, float), 0.0, 1.0))
 
 
 def circ_frames(T0, Taux, T1, s):
-    """Frames along the CIRC from T0 through Taux's position to T1 at path fractions s."""
-    s = np.asarray(s, float)
-    c, r, u, v, sweep = _circle(T0[:3, 3], Taux[:3, 3], T1[:3, 3])
-    phi = s * sweep
-    out = np.zeros(s.shape + (4, 4))
-    out[..., 3, 3] = 1.0
-    out[..., :3, 3] = c + r * (np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * v)
-    out[..., :3, :3] = _slerp(T0[:3, :3], T1[:3, :3], s)
-    return out
+    """Frames along the CIRC from T0 through Taux's position to T1 at path fractions s
+    (:func:`kr5lib.trajectory.circ`)."""
+    from kr5lib import trajectory
+    return trajectory.circ(T0, Taux, T1, np.clip(np.asarray(s, float), 0.0, 1.0))
 
 
 def path_length_mm(kind, T0, T1, Taux=None):
-    """Length (mm) of the TCP path of a LIN or CIRC."""
+    """Length (mm) of the TCP path of a LIN or CIRC; ValueError for a CIRC without a circle."""
+    from kr5lib import trajectory
     if kind == "LIN":
         return float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
-    c, r, u, v, sweep = _circle(T0[:3, 3], Taux[:3, 3], T1[:3, 3])
-    return r * sweep
+    c = trajectory.circle_through(T0[:3, 3], Taux[:3, 3], T1[:3, 3])
+    return c.radius * c.angle
 
 
 def frames_to_axes(flanges, start_deg):

@@ -516,6 +516,17 @@ class _Interp:
             op = e[1]
             a = self.eval(e[2], line, file)
             b = self.eval(e[3], line, file)
+            ta, tb = type(a), type(b)
+            if (ta is float or ta is int) and (tb is float or tb is int) and op in _ARITH:
+                if op == "/" and (b == 0 or (ta is int and tb is int)):
+                    pass                                   # the careful path below
+                else:
+                    r = _ARITH[op](a, b)
+                    if type(r) is float and not math.isfinite(r):
+                        if math.isfinite(a) and math.isfinite(b):
+                            raise self.err(f"{op}: the result overflows a REAL", line, file)
+                        raise self.err(f"{op}: value is not a finite number", line, file)
+                    return r
             if op in ("AND", "OR", "EXOR"):
                 if not (isinstance(a, bool) and isinstance(b, bool)):
                     raise self.err(f"{op} needs BOOL values, got {a!r} and {b!r}", line, file)
@@ -877,6 +888,12 @@ class _Interp:
         self.current = axes[-1].copy()
 
 
+_ARITH = {"+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b,
+          "/": lambda a, b: a / b, "<": lambda a, b: a < b, ">": lambda a, b: a > b,
+          "<=": lambda a, b: a <= b, ">=": lambda a, b: a >= b, "==": lambda a, b: a == b,
+          "<>": lambda a, b: a != b}
+
+
 def _round_int(v):
     if isinstance(v, bool):
         return int(v)
@@ -902,7 +919,10 @@ def _convert(typ, value, name, interp, line, file, old=None):
     if typ == "REAL":
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise interp.err(f"{name} is a REAL, got {value!r}", line, file)
-        return float(value)
+        value = float(value)
+        if not math.isfinite(value):
+            raise interp.err(f"{name}: value is not a finite number", line, file)
+        return value
     if typ == "BOOL":
         if not isinstance(value, bool):
             raise interp.err(f"{name} is a BOOL, got {value!r}", line, file)
