@@ -472,3 +472,29 @@ def test_live_server_follows_the_view_and_stops():
         server.stop()
     assert not server.alive()
     view.set_axes(HOME)                                    # a stopped server is skipped, not waited for
+
+
+def test_a_slider_move_pushes_one_script_with_the_new_transforms_to_its_view(monkeypatch):
+    sent = []
+
+    class FakeChannel:
+        out = None
+
+        def send(self, view_id, packed_list):
+            sent.append((view_id, [umsgpack.unpackb(p) for p in packed_list]))
+
+    import ipywidgets
+
+    fake = FakeChannel()
+    fake.out = ipywidgets.Output()
+    monkeypatch.setattr(viz, "_page_channel", lambda: fake)
+    view, box = viz.jog(HOME)
+    box.children[2].value = 120.0                           # A3
+    assert len(sent) == 1
+    view_id, cmds = sent[0]
+    assert view_id == view.id
+    moved = {c["path"]: np.array(c["matrix"]).reshape(4, 4).T for c in cmds if c["type"] == "set_transform"}
+    T = model.link_frames([0, -90, 120, 0, 0, 0])
+    for k, link in enumerate(model.LINK_NAMES):
+        assert np.allclose(moved[f"/meshcat/kr5/{link}"], T[k], atol=1e-12)
+    assert sum(c["type"] == "set_property" for c in cmds) == 6     # the six limit rings, all off
