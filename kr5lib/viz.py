@@ -14,9 +14,10 @@ sends the seven new link transforms to the page through a small ipywidgets chann
 appear when it is shown again (`view.show()`, or `view` as the last line of a cell).
 
 Size: meshcat's viewer script is 0.85 MB; it goes into the page once per kernel session,
-with the first view shown. A view then carries only its scene: one robot 0.25 MB (the
-meshes, base64), eight robots 0.35 MB (every robot in a page is a copy of one hidden set
-of meshes), a 10 s animation about 0.26 MB more. `View.save(path)` writes a standalone page.
+with the first view shown. A view then carries only its scene (bench/viz.py): one robot
+77 kB (the meshes as indexed float32 geometry, base64), eight robots 176 kB (every robot
+in a page is a copy of one hidden set of meshes), a 10 s animation at 25 frames/s about
+175 kB more (float32 keyframes). `View.save(path)` writes a standalone page (+0.85 MB).
 
 A live meshcat server is optional (`view.serve()` returns its URL for a separate tab): it
 is a child process that dies with its kernel even when the kernel is killed outright, as
@@ -182,8 +183,9 @@ class View:
         self.camera()
 
     # --- the command record ---------------------------------------------------------------
-    def _put(self, key, cmd):
-        packed = umsgpack.packb(cmd)
+    def _put(self, key, cmd, single=False):
+        # single: floats as float32, for the thousands of keyframes of an animation (a few um)
+        packed = umsgpack.packb(cmd, force_float_precision="single") if single else umsgpack.packb(cmd)
         self._version += 1
         if key[0] == "d":
             self._cmds.pop(key, None)      # a delete goes after what it deletes
@@ -305,8 +307,7 @@ class View:
     @staticmethod
     def _link_object(name, link, color, opacity):
         rgba = model.link_color(link) if color is None or link == "mounting_flange" else color
-        geometry = {"type": "_meshfile_geometry", "format": "stl", "data": umsgpack.Ext(0x12, _stl(link))}
-        return _object(f"{name}/{link}", geometry, _phong(rgba, opacity))
+        return _object(f"{name}/{link}", _link_geometry(link), _phong(rgba, opacity, flatShading=True))
 
     def set_axes(self, axes_deg, name="kr5"):
         """Move robot `name` to axes_deg (deg); shown views follow while the kernel runs.
@@ -528,7 +529,8 @@ class View:
                     "fps": 1, "name": "default", "tracks": [{"name": ".visible", "type": "bool", "keys": [
                         {"time": float(ti), "value": bool(b)} for ti, b in zip(t, bad[:, i])]}]}})
         self._put(("a",), {"type": "set_animation", "path": "", "animations": clips,
-                           "options": {"play": bool(play), "repetitions": 1000000 if loop else 1}})
+                           "options": {"play": bool(play), "repetitions": 1000000 if loop else 1}},
+                  single=True)
         if trace:
             self.trace(frames[:, 7, :3, 3] * 1000.0, name=f"{name}_trace")
         return self
@@ -824,17 +826,32 @@ def _safe(label):
     return "".join(ch if ch.isalnum() or ch in "_-" else "_" for ch in str(label)) or "_"
 
 
-_STL_CACHE = {}
+_GEOMETRY_CACHE = {}
 
 
-def _stl(link):
-    """The committed STL bytes of a link (meshes/<link>.stl)."""
-    if link not in _STL_CACHE:
+def _link_geometry(link):
+    """The committed STL of a link (meshes/<link>.stl) as an indexed three.js geometry.
+
+    STL repeats every corner in every facet (50 bytes a triangle); shared float32 corners
+    and a 16-bit index take about a third of that, and flat shading gives the same faceted
+    look as the STL's facet normals.
+    """
+    if link not in _GEOMETRY_CACHE:
+        from kr5lib import meshes
+
         path = model.MESH_DIR / f"{link}.stl"
         if not path.is_file():
             raise FileNotFoundError(f"{path}: missing; run `python -m kr5lib.meshes meshes`")
-        _STL_CACHE[link] = path.read_bytes()
-    return _STL_CACHE[link]
+        corners = meshes.read_stl(path).reshape(-1, 3)
+        vertices, index = np.unique(corners, axis=0, return_inverse=True)
+        wide = len(vertices) >= 1 << 16
+        index = index.reshape(-1).astype("<u4" if wide else "<u2")
+        _GEOMETRY_CACHE[link] = {"type": "BufferGeometry", "data": {
+            "attributes": {"position": {"itemSize": 3, "type": "Float32Array", "normalized": False,
+                                        "array": umsgpack.Ext(0x17, vertices.astype("<f4").tobytes())}},
+            "index": {"itemSize": 1, "type": "Uint32Array" if wide else "Uint16Array", "normalized": False,
+                      "array": umsgpack.Ext(0x16 if wide else 0x14, index.tobytes())}}}
+    return _GEOMETRY_CACHE[link]
 
 
 def _quaternions(R):

@@ -126,8 +126,8 @@ def test_viewer_script_goes_into_the_page_once_per_kernel_session():
 
 def test_sizes_of_views():
     robot = viz.View().robot()
-    assert robot.size_bytes() < 400_000                        # scene only: meshes, base64
-    assert robot.size_bytes(standalone=True) < 1_300_000       # with meshcat's 0.85 MB script
+    assert robot.size_bytes() < 120_000                        # scene only: meshes, base64
+    assert robot.size_bytes(standalone=True) < 1_000_000       # with meshcat's 0.85 MB script
     assert robot.html(standalone=True).count("MeshCat.Viewer(") >= 1
 
 
@@ -498,3 +498,14 @@ def test_a_slider_move_pushes_one_script_with_the_new_transforms_to_its_view(mon
     for k, link in enumerate(model.LINK_NAMES):
         assert np.allclose(moved[f"/meshcat/kr5/{link}"], T[k], atol=1e-12)
     assert sum(c["type"] == "set_property" for c in cmds) == 6     # the six limit rings, all off
+
+
+@pytest.mark.parametrize("link", model.LINK_NAMES)
+def test_indexed_geometry_is_the_committed_stl(link):
+    from kr5lib import meshes
+
+    g = viz._link_geometry(link)["data"]
+    vertices = np.frombuffer(g["attributes"]["position"]["array"].data, "<f4").reshape(-1, 3)
+    dtype = "<u2" if g["index"]["type"] == "Uint16Array" else "<u4"
+    index = np.frombuffer(g["index"]["array"].data, dtype).reshape(-1, 3)
+    assert np.array_equal(vertices[index], meshes.read_stl(model.MESH_DIR / f"{link}.stl"))
