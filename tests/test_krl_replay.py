@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from kr5lib import kuka, trajectory
-from kr5lib.krl import emit, inputfmt, replay
+from kr5lib.krl import emit, inputfmt, replay, verify
 from kr5lib.krl.__main__ import main
 from kr5lib.krl.parse import KrlError, parse_module
 from kr5lib.krl.program import Program, ProgramError
@@ -198,12 +198,39 @@ def test_int_division_and_real_to_int_rounding_follow_krl():
     ("BAS(#TOOL, 1)", 2, "outside the subset"),
     ("PTP {A1 0, A2 -90, A3 90, A4 0, A5 0, A6 0}\nLIN {X 3000, Y 0, Z 0, A 0, B 0, C 0}", 3, "out of reach"),
     ("DECL REAL R\nR = 1/0", 3, "division by zero"),
+    ("PTP {A1 0, A2 -90, A3 90, A4 0, A5 0, A6 0} C_VEL", 2, "outside the approximations"),
+    ("PTP {A1 0, A2 -90, A3 90, A4 0, A5 0, A6 0} C_DIS", 2, "without C_PTP"),
+    ("PTP {A1 0, A2 -90, A3 90, A4 0, A5 0, A6 0}\nLIN {X 900, Y 0, Z 1100} C_PTP", 3, "approximated with C_DIS"),
+    ("DECL REAL R\nR = 1.0E300 * 1.0E300", 3, "overflows"),
 ])
 def test_krl_outside_the_subset_or_wrong_is_a_clear_error(body, line, fragment):
     with pytest.raises(KrlError) as exc:
         run_src(body)
     assert str(exc.value).startswith(f"T.src:{line}: "), str(exc.value)
     assert fragment in str(exc.value)
+
+
+def test_the_replay_misses_a_via_point_as_verify_via_point_blend_says(tmp_path):
+    q0, q1, q2 = np.array([0, -90, 90, 0, 30, 0.0]), np.array([30, -80, 90, 0, 30, 0.0]), np.array([30, -40, 70, 0, 30, 0.0])
+    log = replay_program(Program("VB").home(q0).ptp(q1, 40, approx=True).ptp(q2, 60), tmp_path)
+    v1 = trajectory.ptp_timing(q0, q1, 40, 100, amax=np.full(6, 1e15)).velocity
+    v2 = trajectory.ptp_timing(q1, q2, 60, 100, amax=np.full(6, 1e15)).velocity
+    blend = verify.via_point_blend(v1, v2, trajectory.axis_amax())
+    assert log.targets[1][4] == pytest.approx(blend.miss_deg.max(), rel=1e-9)
+    # at the via point's time every axis is off by its own miss (the plan evaluated off the 12 ms grid)
+    run = [dict(q1=q1, vel=np.full(6, 40.0), acc=np.full(6, 100.0)), dict(q1=q2, vel=np.full(6, 60.0), acc=np.full(6, 100.0))]
+    sampler, times, _ = replay._chain(q0, run, trajectory.axis_vmax(), trajectory.axis_amax())
+    pos, _ = sampler(np.array([times[1]]))
+    assert np.allclose(np.abs(pos[0] - q1), blend.miss_deg, atol=1e-9)
+
+
+def test_the_log_reports_the_tcp_of_the_tool_in_use(tmp_path):
+    a, b = [0, -90, 90, 0, 30, 0], [20, -90, 90, 0, 30, 0]
+    log = replay_program(Program("TL").home(a).ptp(b, 50).tool([0, 0, 100, 0, 0, 0]).ptp(a, 50), tmp_path)
+    first = log.t <= log.targets[1][0]
+    tool = kuka.pose_to_matrix(np.array([0, 0, 100, 0, 0, 0.0]))
+    assert np.allclose(log.pose[first], kuka.forward(log.axes[first]), atol=1e-9)
+    assert np.allclose(log.pose[~first], kuka.matrix_to_pose(kuka.forward_matrix(log.axes[~first]) @ tool), atol=1e-9)
 
 
 def test_the_log_as_csv_and_arrays(tmp_path):
@@ -231,8 +258,28 @@ def programs(draw):
     p = Program("PROP").home(draw(AXES), draw(st.integers(1, 100)))
     current = np.array(p.commands[0].axes_deg)
     for _ in range(draw(st.integers(1, 6))):
-        kind = draw(st.sampled_from(["ptp", "ptp", "cptp", "cycloid", "wait", "acc"]))
-        if kind in ("ptp", "cptp"):
+        kind = draw(st.sampled_from(["ptp", "ptp", "cptp", "cycloid", "wait", "acc", "lin", "pose"]))
+        if kind in ("lin", "pose"):
+            # a short LIN (or a PTP to a pose) near the current pose; kept only if the program stays valid
+            offset = np.array(draw(st.tuples(*[st.floats(-60, 60)] * 3)) + (0.0, 0.0, 0.0))
+            target = kuka.forward(current) + offset
+            try:
+                sols = kuka.inverse(target)
+            except kuka.KinematicsError:
+                continue
+            if not len(sols):
+                continue
+            end = kuka.closest(sols, current)
+            S, T = (int(v) for v in kuka.status_turn(end))
+            if kind == "lin":
+                p.lin(target, S, T, draw(st.floats(0.05, 1.0)), approx=draw(st.booleans()))
+            else:
+                p.ptp_pose(target, S, T, draw(st.integers(1, 100)))
+            try:
+                current = np.array(p.resolve()[-1].axes_deg)
+            except ProgramError:
+                p.commands.pop()
+        elif kind in ("ptp", "cptp"):
             q = draw(AXES)
             p.ptp(q, draw(st.integers(1, 100)), approx=(kind == "cptp"))
             current = np.array(q)

@@ -505,7 +505,7 @@ def _statement(cur: _Line, head, line, module, where):
     if head in ("PTP", "LIN"):
         cur.take()
         target = cur.expr()
-        approx = _approx(cur)
+        approx = _approx(cur, head)
         return Stmt(head.lower(), where.line, (target, approx))
     if head == "CIRC":
         cur.take()
@@ -514,7 +514,7 @@ def _statement(cur: _Line, head, line, module, where):
         target = cur.expr()
         if cur.at(","):
             raise KrlError("CIRC with a circle angle CA is outside the subset this replay models", where)
-        approx = _approx(cur)
+        approx = _approx(cur, "CIRC")
         return Stmt("circ", where.line, (aux, target, approx))
     if head in _UNSUPPORTED or (head is None):
         raise KrlError(f"{(head or toks[0].text)!r} is outside the KRL subset this replay models", where)
@@ -532,13 +532,22 @@ def _statement(cur: _Line, head, line, module, where):
     return Stmt("assign", where.line, (target, value))
 
 
-def _approx(cur: _Line):
+def _approx(cur: _Line, motion):
+    """The approximation words after a motion's target: C_PTP [C_DIS] for PTP, C_DIS for LIN/CIRC."""
     words = []
     while not cur.done():
         w = cur.take(kind="name").text
-        if w not in ("C_PTP", "C_DIS", "C_VEL", "C_ORI"):
+        if w in ("C_VEL", "C_ORI"):
+            raise cur.error(f"{motion} ... {w} is outside the approximations this replay models (C_PTP, C_DIS)")
+        if w not in ("C_PTP", "C_DIS"):
             raise cur.error(f"unexpected {w!r} after the motion's target")
+        if w in words:
+            raise cur.error(f"{w} given twice")
         words.append(w)
+    if motion == "PTP" and words and "C_PTP" not in words:
+        raise cur.error("PTP ... C_DIS without C_PTP is outside the subset this replay models (use C_PTP)")
+    if motion != "PTP" and "C_PTP" in words:
+        raise cur.error(f"{motion} is approximated with C_DIS, not C_PTP")
     return tuple(words)
 
 

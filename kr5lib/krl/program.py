@@ -105,7 +105,8 @@ def _six(values, what, where):
         raise ProgramError(f"{what} needs 6 numbers, got {arr.size}", where)
     if not np.all(np.isfinite(arr)):
         raise ProgramError(f"{what} has a value that is not a finite number: {arr.tolist()}", where)
-    return tuple(float(v) + 0.0 for v in arr)
+    # the .dat holds 6 decimals: check the program with the numbers the controller will read
+    return tuple(round(float(v), 6) + 0.0 for v in arr)
 
 
 @dataclass(frozen=True)

@@ -106,7 +106,7 @@ class Log:
     """The RSI-like log: arrays for notebooks, CSV for files.
 
     ``t`` (N,) s; ``axes`` (N, 6) deg; ``pose`` (N, 6) X, Y, Z mm and A, B, C deg of the TCP in
-    $BASE; ``axes_vel`` (N, 6) deg/s (the model's velocity); ``line`` (N,) the .src line of the
+    $BASE (with the $TOOL and $BASE in use when the motion being executed was programmed); ``axes_vel`` (N, 6) deg/s (the model's velocity); ``line`` (N,) the .src line of the
     motion being executed (0 when standing); ``rsi`` (N,) True while the RSI monitor sends.
     ``targets`` lists (time, axes, exact, line) for every motion's target; ``warnings`` notes.
     """
@@ -170,18 +170,18 @@ class Controller:
         self.warnings = []
 
     # called by the interpreter ---------------------------------------------------------------
-    def ptp(self, target_deg, vel_pct, acc_pct, approx, cptp, line):
+    def ptp(self, target_deg, vel_pct, acc_pct, approx, cptp, line, frames=None):
         self.motions.append(dict(kind="ptp", q1=np.asarray(target_deg, float), vel=np.asarray(vel_pct, float),
-                                 acc=np.asarray(acc_pct, float), approx=approx, line=line))
+                                 acc=np.asarray(acc_pct, float), approx=approx, line=line, tcp=frames))
         self.position = np.asarray(target_deg, float)
 
-    def cp(self, kind, frames, flanges, axes, duration, ramp, approx, line, vel):
+    def cp(self, kind, frames, flanges, axes, duration, ramp, approx, line, vel, tcp=None):
         self.motions.append(dict(kind="cp", cpkind=kind, frames=frames, axes=axes, duration=duration,
-                                 ramp=ramp, approx=approx, line=line, vel=vel))
+                                 ramp=ramp, approx=approx, line=line, vel=vel, tcp=tcp))
         self.position = axes[-1]
 
-    def wait(self, seconds, line):
-        self.motions.append(dict(kind="wait", duration=float(seconds), line=line))
+    def wait(self, seconds, line, frames=None):
+        self.motions.append(dict(kind="wait", duration=float(seconds), line=line, tcp=frames))
 
     def rsi(self, on):
         self.events.append((len(self.motions), on))
@@ -202,7 +202,7 @@ class Controller:
             m = self.motions[i]
             marks[i] = t
             if m["kind"] == "wait":
-                blocks.append((t, t + m["duration"], _hold(q), 0))
+                blocks.append((t, t + m["duration"], _hold(q), 0, m["tcp"]))
                 t += m["duration"]
                 i += 1
                 continue
@@ -216,7 +216,7 @@ class Controller:
                     marks[k] = t
                     flags = (k > i, k < j)
                     _, dur = _path_fraction(0.0, mk["duration"] - mk["ramp"], mk["ramp"], not flags[0], not flags[1])
-                    blocks.append((t, t + dur, _cp_sampler(mk, continuous=flags), mk["line"]))
+                    blocks.append((t, t + dur, _cp_sampler(mk, continuous=flags), mk["line"], mk["tcp"]))
                     t += dur
                     targets.append((t, mk["axes"][-1], k == j, mk["line"], 0.0))
                 q = self.motions[j]["axes"][-1]
@@ -232,12 +232,12 @@ class Controller:
             if len(run) == 1:
                 tm = trajectory.ptp_timing(q, m["q1"], m["vel"], m["acc"])
                 q0, q1 = q.copy(), m["q1"].copy()
-                blocks.append((t, t + tm.duration, _ptp_sampler(q0, q1, tm), m["line"]))
+                blocks.append((t, t + tm.duration, _ptp_sampler(q0, q1, tm), m["line"], m["tcp"]))
                 t += tm.duration
                 targets.append((t, q1, True, m["line"], 0.0))
             else:
                 sampler, times, dev = _chain(q, run, vmax, amax)
-                blocks.append((t, t + times[-1], sampler, run[0]["line"]))
+                blocks.append((t, t + times[-1], sampler, run[0]["line"], run[0]["tcp"]))
                 for mk, tk, dk in zip(run, times[1:], dev):
                     targets.append((t + tk, mk["q1"], False, mk["line"], dk))
                 targets[-1] = (targets[-1][0], targets[-1][1], True, targets[-1][3], 0.0)
@@ -468,7 +468,7 @@ class _Interp:
             sec = self.eval(st.parts[0], st.line, file)
             if not isinstance(sec, (int, float)) or isinstance(sec, bool) or not (sec >= 0) or math.isinf(sec):
                 raise self.err(f"WAIT SEC needs a time of at least 0 s, got {sec!r}", st.line, file)
-            self.ctrl.wait(float(sec), st.line)
+            self.ctrl.wait(float(sec), st.line, self._tcp())
             return
         if k == "call":
             self.call(st.parts[0], st.parts[1], st.line, file, statement=True)
@@ -768,6 +768,10 @@ class _Interp:
         f = self.vars[name].value
         return kuka.pose_to_matrix(np.array([float(f.get(c, 0.0)) for c in _COMPONENTS["FRAME"]]))
 
+    def _tcp(self):
+        """(inverse of $BASE, $TOOL) as 4x4 frames: what the log's X..C of the motions refer to."""
+        return np.linalg.inv(self._frame("$BASE")), self._frame("$TOOL")
+
     def _pos_act(self):
         from kr5lib import kuka
         T = np.linalg.inv(self._frame("$BASE")) @ kuka.forward_matrix(self.current) @ self._frame("$TOOL")
@@ -818,7 +822,7 @@ class _Interp:
             self.current = axes.copy()
         vel = list(self.vars["$VEL_AXIS"].value)
         acc = list(self.vars["$ACC_AXIS"].value)
-        self.ctrl.ptp(axes, vel, acc, "C_PTP" in approx, self.vars["$APO"].value["CPTP"], line)
+        self.ctrl.ptp(axes, vel, acc, "C_PTP" in approx, self.vars["$APO"].value["CPTP"], line, self._tcp())
         self.current = axes.copy()
 
     def motion_cp(self, st, file):
@@ -884,7 +888,8 @@ class _Interp:
                 i = int(np.argmax(speed / _vmax()))
                 self.ctrl.warnings.append(f"{os.path.basename(file)}:{line}: {kind} needs A{i + 1} at about "
                                           f"{speed[i]:.0f} deg/s, more than its {_vmax()[i]:g} deg/s")
-        self.ctrl.cp(kind, (frames, start_axes), None, axes, duration, ramp, "C_DIS" in approx, line, v)
+        self.ctrl.cp(kind, (frames, start_axes), None, axes, duration, ramp, "C_DIS" in approx, line, v,
+                     self._tcp())
         self.current = axes[-1].copy()
 
 
@@ -1028,13 +1033,14 @@ def _sample(interp, file):
     axes = np.empty((n, 6))
     vel = np.zeros((n, 6))
     line = np.zeros(n, dtype=int)
+    frame_of = np.full(n, -1)
     axes[:] = np.asarray(start, float)
     if blocks:
         starts = np.array([b[0] for b in blocks])
         # samples [first[k], first[k + 1]) fall in block k (the times are sorted)
         first = np.searchsorted(t, starts, side="left")
         first = np.append(first, n)
-        for k, (t0, t1, sampler, ln) in enumerate(blocks):
+        for k, (t0, t1, sampler, ln, tcp) in enumerate(blocks):
             a, b = first[k], first[k + 1]
             if b > a:
                 tr = np.minimum(t[a:b] - t0, t1 - t0)
@@ -1042,9 +1048,11 @@ def _sample(interp, file):
                 axes[a:b] = q
                 vel[a:b] = qd
                 line[a:b] = ln
+                frame_of[a:b] = k
         after = t >= t_end
         if blocks:
             q_end, _ = blocks[-1][2](np.array([blocks[-1][1] - blocks[-1][0]]))
+            frame_of[after] = len(blocks) - 1
             axes[after] = q_end[0]
             vel[after] = 0.0
             line[after] = 0
@@ -1053,11 +1061,15 @@ def _sample(interp, file):
     if nanv.any():
         g = np.gradient(axes, IPO_CYCLE_S, axis=0)
         vel[nanv] = g[nanv]
-    # the TCP pose in $BASE with $TOOL as at the end (the log reports one tool)
+    # the TCP pose in $BASE with $TOOL, as they were when each motion was programmed
     T = kuka.forward_matrix(axes)
-    Tb = np.linalg.inv(interp._frame("$BASE"))
-    Tt = interp._frame("$TOOL")
-    pose = kuka.matrix_to_pose(Tb @ T @ Tt)
+    frame_of[frame_of < 0] = len(blocks) - 1 if blocks else -1
+    pose = np.empty((n, 6))
+    default = (np.eye(4), np.eye(4))
+    for k in np.unique(frame_of):
+        sel = frame_of == k
+        inv_base, tool = (blocks[k][4] if k >= 0 and blocks[k][4] is not None else default)
+        pose[sel] = kuka.matrix_to_pose(inv_base @ T[sel] @ tool)
     rsi = np.zeros(n, bool)
     if ctrl.events:
         state = False
