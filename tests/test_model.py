@@ -4,7 +4,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from kr5lib import kuka, model
-from tests import reference_chain
+import reference_chain  # tests/reference_chain.py (pytest puts tests/ on sys.path)
 
 import pinocchio as pin  # noqa: E402  (only model.py and the tests import it)
 

@@ -19,7 +19,7 @@ import umsgpack
 from PIL import Image
 
 from kr5lib import kuka, model, trajectory, viz
-from tests import browser
+import browser  # tests/browser.py (pytest puts tests/ on sys.path)
 
 ROOT = Path(__file__).resolve().parents[1]
 HOME = [0.0, -90.0, 90.0, 0.0, 0.0, 0.0]
