@@ -396,3 +396,15 @@ def test_fuzzed_krl_gives_only_the_clear_error(data):
         replay.replay_text("\n".join(src), dat, "ALL_COMMANDS.src", "ALL_COMMANDS.dat")
     except KrlError as exc:
         assert str(exc).split(":")[0] in ("ALL_COMMANDS.src", "ALL_COMMANDS.dat") and str(exc).split(":")[1].isdigit()
+
+
+def test_the_replay_command_line_names_file_and_line_and_writes_no_log(tmp_path, capsys):
+    src = tmp_path / "BAD.src"
+    src.write_text("DEF BAD( )\nPTP {A1 0, A2 -90, A3 90, A4 0, A5 0, A6 0}\nWHILE TRUE\nENDWHILE\nEND\n")
+    out = tmp_path / "log.csv"
+    assert main(["replay", str(src), "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err == "BAD.src:3: 'WHILE' is outside the KRL subset this replay models\n"
+    assert not out.exists()
+    assert main(["replay", str(tmp_path / "MISSING.src"), "-o", str(out)]) == 1
+    assert "MISSING.src: cannot read the file" in capsys.readouterr().err and not out.exists()

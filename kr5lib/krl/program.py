@@ -71,7 +71,8 @@ class Where:
     line: int
 
     def __str__(self):
-        return f"{self.file}:{self.line}"
+        # line 0: the file as a whole (it cannot be read)
+        return f"{self.file}:{self.line}" if self.line else str(self.file)
 
 
 def check_name(name: str, where: Where | None = None) -> str:
