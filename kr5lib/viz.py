@@ -55,6 +55,7 @@ from __future__ import annotations
 import base64
 import contextlib
 import hashlib
+import importlib.util
 import html as html_lib
 import json
 import os
@@ -73,7 +74,8 @@ __all__ = ["View", "show", "solutions", "jog", "simulate", "sample_moves", "PTP"
 HOME_DEG = np.array([0.0, -90.0, 90.0, 0.0, 0.0, 0.0])
 _ROOT = "/meshcat"
 _LIBRARY = "kr5lib_meshes"     # the hidden meshes every robot in a page is copied from
-_VIEWER_JS = Path(__import__("meshcat").__file__).resolve().parent / "viewer" / "dist" / "main.min.js"
+# meshcat's browser viewer, found without importing meshcat (which pulls in zmq and tornado)
+_VIEWER_JS = Path(importlib.util.find_spec("meshcat").origin).resolve().parent / "viewer" / "dist" / "main.min.js"
 _SCRIPT_SENT = False   # has this kernel already put the viewer script into the page?
 
 
