@@ -34,8 +34,7 @@ import numpy as np
 
 from . import program as pm
 
-__all__ = ["emit", "write_program", "fmt_real", "whole_percent", "cycloid_steps", "VEL_DIVISORS",
-           "TWO_PI_TEXT", "HEADER"]
+__all__ = ["emit", "write_program", "fmt_real", "whole_percent", "cycloid_steps", "TWO_PI_TEXT", "HEADER"]
 
 HEADER = ("&ACCESS RVP", "&REL 1", r"&PARAM TEMPLATE = C:\KRC\Roboter\Template\vorgabe",
           "&PARAM EDITMASK = *")
@@ -70,10 +69,8 @@ def whole_percent(x: float) -> int:
 
 
 def _vel_divisors():
+    """The speed (deg/s) of 1 % of each axis's maximum: what a $VEL_AXIS percent is worth."""
     return [float(v) / 100.0 for v in _vmax()]
-
-
-VEL_DIVISORS = None  # filled on first use (the speed of 1 % of each axis, deg/s)
 
 
 def cycloid_steps(q0_deg, qf_deg, duration_s, steps):

@@ -194,11 +194,11 @@ def _one(program: Program, key, args, where: Where, last_line: int):
         lines = f" (lines {where.line}-{last_line})" if last_line > where.line else ""
         raise ProgramError(f"{label} needs {need} numbers ({what}), got {len(args)}{lines}", where)
     if key[0] in ("TRAP", "PTP", "LIN", "CIRC") and key[1] == "POS":
-        nums = [_number(t, label, where) if i not in (len(args) - 3, len(args) - 2) else t
-                for i, t in enumerate(args)]
+        # X Y Z A B C (twice for CIRC), then S and T (numbers or 'B010'), then the speed
+        nums = [_number(tok, label, where) for tok in args[:-3]]
         s = _bits_or_whole(args[-3], f"{label} status S", where)
         t = _bits_or_whole(args[-2], f"{label} turn T", where)
-        v = nums[-1]
+        v = _number(args[-1], f"{label} speed", where)
         if key[0] == "CIRC":
             program.circ(nums[0:6], nums[6:12], s, t, v, approx, where=where)
         elif key[0] == "LIN":

@@ -170,12 +170,12 @@ class Controller:
         self.warnings = []
 
     # called by the interpreter ---------------------------------------------------------------
-    def ptp(self, target_deg, vel_pct, acc_pct, approx, cptp, line, frames=None):
+    def ptp(self, target_deg, vel_pct, acc_pct, approx, line, frames=None):
         self.motions.append(dict(kind="ptp", q1=np.asarray(target_deg, float), vel=np.asarray(vel_pct, float),
                                  acc=np.asarray(acc_pct, float), approx=approx, line=line, tcp=frames))
         self.position = np.asarray(target_deg, float)
 
-    def cp(self, kind, frames, flanges, axes, duration, ramp, approx, line, vel, tcp=None):
+    def cp(self, kind, frames, axes, duration, ramp, approx, line, vel, tcp=None):
         self.motions.append(dict(kind="cp", cpkind=kind, frames=frames, axes=axes, duration=duration,
                                  ramp=ramp, approx=approx, line=line, vel=vel, tcp=tcp))
         self.position = axes[-1]
@@ -188,7 +188,12 @@ class Controller:
 
     # planning --------------------------------------------------------------------------------
     def plan(self, start_axes):
-        """Blocks (t0, t1, sampler) covering the run; sampler(t_rel) -> (axes, vel)."""
+        """Plan the motions from ``start_axes``: (blocks, end time, marks, targets).
+
+        blocks: (t0, t1, sampler, line, tcp frames) covering the run, sampler(t - t0) -> (axes, vel);
+        marks: motion index -> the time it starts; targets: (time, axes, exact stop?, line, how far
+        an approximated point is missed in deg) for every motion's target.
+        """
         from kr5lib import trajectory
         blocks = []
         marks = {}                  # motion index -> time its block starts
@@ -238,6 +243,8 @@ class Controller:
             else:
                 sampler, times, dev = _chain(q, run, vmax, amax)
                 blocks.append((t, t + times[-1], sampler, run[0]["line"], run[0]["tcp"]))
+                for k in range(1, len(run)):
+                    marks[i + k] = t + times[k]         # a move of the chain starts at its via point
                 for mk, tk, dk in zip(run, times[1:], dev):
                     targets.append((t + tk, mk["q1"], False, mk["line"], dk))
                 targets[-1] = (targets[-1][0], targets[-1][1], True, targets[-1][3], 0.0)
@@ -822,7 +829,7 @@ class _Interp:
             self.current = axes.copy()
         vel = list(self.vars["$VEL_AXIS"].value)
         acc = list(self.vars["$ACC_AXIS"].value)
-        self.ctrl.ptp(axes, vel, acc, "C_PTP" in approx, self.vars["$APO"].value["CPTP"], line, self._tcp())
+        self.ctrl.ptp(axes, vel, acc, "C_PTP" in approx, line, self._tcp())
         self.current = axes.copy()
 
     def motion_cp(self, st, file):
@@ -888,7 +895,7 @@ class _Interp:
                 i = int(np.argmax(speed / _vmax()))
                 self.ctrl.warnings.append(f"{os.path.basename(file)}:{line}: {kind} needs A{i + 1} at about "
                                           f"{speed[i]:.0f} deg/s, more than its {_vmax()[i]:g} deg/s")
-        self.ctrl.cp(kind, (frames, start_axes), None, axes, duration, ramp, "C_DIS" in approx, line, v,
+        self.ctrl.cp(kind, (frames, start_axes), axes, duration, ramp, "C_DIS" in approx, line, v,
                      self._tcp())
         self.current = axes[-1].copy()
 
@@ -1072,17 +1079,12 @@ def _sample(interp, file):
         pose[sel] = kuka.matrix_to_pose(inv_base @ T[sel] @ tool)
     rsi = np.zeros(n, bool)
     if ctrl.events:
-        state = False
-        edges = []
-        for idx, on in ctrl.events:
-            edges.append((marks.get(idx, t_end), on))
-        cur = np.zeros(n, bool)
+        # an RSI call takes effect when the motion before it ends (marks: motion index -> start time)
+        edges = [(marks.get(idx, t_end), on) for idx, on in ctrl.events]
         for k, (te, on) in enumerate(edges):
             nxt = edges[k + 1][0] if k + 1 < len(edges) else np.inf
             if on:
-                cur |= (t >= te - 1e-12) & (t < nxt - 1e-12)
-        rsi = cur
-        del state
+                rsi |= (t >= te - 1e-12) & (t < nxt - 1e-12)
     log = Log(t, axes, vel, pose, line, rsi, targets, ctrl.warnings, file)
     log._end = t_end
     return log
