@@ -12,10 +12,10 @@ import ast
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
-from functools import lru_cache
 from pathlib import Path
 
 import nbformat
@@ -142,9 +142,9 @@ def test_every_chapter_from_01_to_08_has_a_solution_notebook():
 
 # --- executed: solutions score full marks, exercises score zero ----------------------------
 
-@lru_cache(maxsize=None)
+@pytest.fixture(scope="module")
 def nbval_run():
-    """Run nbval over solutions/ and exercises/ once; return (returncode, output, results)."""
+    """Run nbval over solutions/ and exercises/ once; (returncode, output, results by folder)."""
     tmp = Path(tempfile.mkdtemp(prefix="kr5-exercises-"))
     results = tmp / "results.jsonl"
     env = notebook_env(tmp)
@@ -158,24 +158,25 @@ def nbval_run():
         for line in results.read_text().splitlines():
             r = json.loads(line)
             by_folder.setdefault(Path(r["cwd"]).name, {})[r["task"]] = r
-    return proc.returncode, proc.stdout + proc.stderr, by_folder
+    yield proc.returncode, proc.stdout + proc.stderr, by_folder
+    shutil.rmtree(tmp, ignore_errors=True)
 
 
-def test_solutions_and_exercises_run_to_the_end_under_nbval():
-    rc, out, _ = nbval_run()
+def test_solutions_and_exercises_run_to_the_end_under_nbval(nbval_run):
+    rc, out, _ = nbval_run
     assert rc == 0, out[-4000:]
 
 
 @pytest.mark.parametrize("path", SOLUTIONS, ids=lambda p: p.name)
-def test_every_solution_scores_full_marks(path):
-    recorded = nbval_run()[2].get("solutions", {})
+def test_every_solution_scores_full_marks(path, nbval_run):
+    recorded = nbval_run[2].get("solutions", {})
     score, maximum, rows = core.tally(recorded, core.tasks_of(chapter(path)))
     assert score == maximum > 0, "\n".join(r.line() for r in rows if not r.passed)
 
 
 @pytest.mark.parametrize("path", SOLUTIONS, ids=lambda p: p.name)
-def test_every_shipped_exercise_scores_zero(path):
-    recorded = nbval_run()[2].get("exercises", {})
+def test_every_shipped_exercise_scores_zero(path, nbval_run):
+    recorded = nbval_run[2].get("exercises", {})
     score, maximum, rows = core.tally(recorded, core.tasks_of(chapter(path)))
     assert maximum > 0 and score == 0
     assert all(r.status == core.NOT_ATTEMPTED for r in rows), "\n".join(r.line() for r in rows)

@@ -147,6 +147,18 @@ def test_summary_lists_every_task_of_the_chapter_with_the_total(capsys):
     assert "total" in out and f"2 / {sum(t.points for t in core.tasks_of('01'))}" in out
 
 
+def test_a_broken_chapter_module_is_reported_not_raised(monkeypatch, capsys):
+    def broken(chapter):
+        raise SyntaxError("invalid syntax (ch42.py, line 3)")
+    monkeypatch.setattr(core, "_load_chapter", broken)
+    core.check("42.anything", dh.dh_transform)
+    assert "failed to load" in capsys.readouterr().out
+    monkeypatch.setattr(core, "tasks_of", lambda chapter: broken(chapter))
+    core._RESULTS["42.anything"] = core.Result("42.anything", "", 0, 1, core.NOT_YET, "")
+    core.summary()
+    assert "failed to load" in capsys.readouterr().out
+
+
 def test_tally_takes_the_points_from_the_task_not_from_the_record():
     t = core.lookup("01.dh_transform")
     fake = {"task": t.id, "title": "", "points": 99, "max": 99, "status": "passed", "message": ""}

@@ -272,13 +272,17 @@ def programs(draw):
             end = kuka.closest(sols, current)
             S, T = (int(v) for v in kuka.status_turn(end))
             if kind == "lin":
-                p.lin(target, S, T, draw(st.floats(0.05, 1.0)), approx=draw(st.booleans()))
+                p.lin(target, S, T, draw(st.floats(0.05, 1.0)))
             else:
                 p.ptp_pose(target, S, T, draw(st.integers(1, 100)))
             try:
                 current = np.array(p.resolve()[-1].axes_deg)
             except ProgramError:
                 p.commands.pop()
+                continue
+            if kind == "lin" and draw(st.booleans()):
+                from dataclasses import replace
+                p.commands[-1] = replace(p.commands[-1], approx=True)
         elif kind in ("ptp", "cptp"):
             q = draw(AXES)
             p.ptp(q, draw(st.integers(1, 100)), approx=(kind == "cptp"))
@@ -293,6 +297,16 @@ def programs(draw):
             p.wait(draw(st.floats(0.01, 0.5)))
         else:
             p.acc(draw(st.integers(1, 100)))
+    # an approximation needs a motion of its kind right after it (no WAIT between, not the last)
+    from dataclasses import replace
+    from kr5lib.krl import program as pm
+    motions = (pm.Home, pm.GoHome, pm.PtpAxes, pm.PtpPose, pm.Lin, pm.Circ, pm.Cycloid)
+    for k, c in enumerate(p.commands):
+        if getattr(c, "approx", False):
+            nxt = next((d for d in p.commands[k + 1:] if isinstance(d, motions + (pm.Wait,))), None)
+            cp = isinstance(c, (pm.Lin, pm.Circ))
+            if nxt is None or isinstance(nxt, pm.Wait) or isinstance(nxt, (pm.Lin, pm.Circ)) != cp:
+                p.commands[k] = replace(c, approx=False)
     return p
 
 

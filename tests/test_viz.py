@@ -281,6 +281,7 @@ def page(tmp_path_factory):
         "empty": viz.View(height=PANE),
         "violation": viz.View(height=PANE).robot([0, -90, 90, 0, -135, 0]).camera((1500, -1600, 1500), (750, 0, 950)),
         "pushed": viz.View(height=PANE).robot(HOME),
+        "animated": viz.View(height=PANE).robot(HOME).animate([0, 1], [HOME, [40, -80, 100, 0, 30, 0]]),
     }
     fragments = [v._repr_html_() for v in views.values()]
     moved = viz.View().robot([80, -90, 90, 0, 0, 0])
@@ -329,7 +330,7 @@ def test_limit_violation_shows_red(page):
 def test_views_share_one_script_and_a_live_push_moves_the_robot(page):
     shots, fragments = page
     marker = "(function(define, module, exports){"
-    assert [f.count(marker) for f in fragments] == [1, 0, 0, 0]
+    assert [f.count(marker) for f in fragments] == [1, 0, 0, 0, 0]
     assert orange(shots["pushed"]) > 1500
     # the pushed A1 = +80 deg turns the arm clockwise seen from above, to -y: the camera's left
     assert centroid_x(shots["pushed"]) < centroid_x(shots["home"]) - 30
@@ -509,3 +510,14 @@ def test_indexed_geometry_is_the_committed_stl(link):
     dtype = "<u2" if g["index"]["type"] == "Uint16Array" else "<u4"
     index = np.frombuffer(g["index"]["array"].data, dtype).reshape(-1, 3)
     assert np.array_equal(vertices[index], meshes.read_stl(model.MESH_DIR / f"{link}.stl"))
+
+
+@pytest.mark.browser
+def test_an_animated_view_opens_its_play_controls(page):
+    shots, _ = page
+
+    def dark_panel(png):   # meshcat's control panel is near-black, top right
+        a = np.asarray(Image.open(png).convert("RGB"), dtype=int)[:, PAGE_W - 240:]
+        return int(np.sum(a.max(axis=2) < 40))
+
+    assert dark_panel(shots["animated"]) > 10 * dark_panel(shots["home"]) > 0

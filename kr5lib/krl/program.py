@@ -341,6 +341,7 @@ class Program:
 
         out = []
         current = None
+        pending = None          # the approximated motion waiting for the one it blends into
         home = None
         tool = np.eye(4)
         base = np.eye(4)
@@ -381,6 +382,10 @@ class Program:
                 target = cmd.axes_deg
             elif isinstance(cmd, Wait):
                 _check_positive(cmd.seconds, "WAIT time (s)", w)
+                if pending is not None:
+                    raise ProgramError(f"{_kind(pending)} ... {_suffix(pending)} cannot be approximated: the "
+                                       f"WAIT SEC of line {w.line if w else '?'} stops the robot there "
+                                       f"(remove {_suffix(pending)})", pending.where)
                 continue
             elif isinstance(cmd, AccAxis):
                 _check_pct(cmd.acc_pct, "acceleration", w)
@@ -408,14 +413,29 @@ class Program:
                 continue
             else:
                 raise ProgramError(f"unknown command {cmd!r}", w)
+            if pending is not None:
+                ptp_like = not isinstance(cmd, (Lin, Circ))
+                if ptp_like != (not isinstance(pending, (Lin, Circ))):
+                    raise ProgramError(f"{_kind(pending)} ... {_suffix(pending)} cannot blend into the "
+                                       f"{_kind(cmd)} that follows (C_PTP blends PTP into PTP, C_DIS LIN or "
+                                       f"CIRC into LIN or CIRC): remove {_suffix(pending)}", pending.where)
+            pending = cmd if getattr(cmd, "approx", False) else None
             out.append(Resolved(cmd, current, tuple(float(v) + 0.0 for v in target), len(out) + 1))
             current = out[-1].axes_deg
+        if pending is not None:
+            raise ProgramError(f"{_kind(pending)} ... {_suffix(pending)} is the last motion: the robot stops "
+                               f"at the end, there is nothing to blend into (remove {_suffix(pending)})",
+                               pending.where)
         return out
 
 
 def _kind(cmd):
     return {Home: "HOME", GoHome: "GO HOME", PtpAxes: "TRAP AXIS", PtpPose: "TRAP POS", Lin: "LIN",
             Circ: "CIRC", Cycloid: "CYCLOID"}.get(type(cmd), type(cmd).__name__)
+
+
+def _suffix(cmd):
+    return "C_DIS" if isinstance(cmd, (Lin, Circ)) else "C_PTP"
 
 
 def _check_pct(value, what, where):
