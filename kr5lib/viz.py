@@ -34,7 +34,7 @@ API (lengths in mm and angles in deg at this boundary, like kr5lib.kuka):
     view.target(pose_mm, name="target")     # a target frame: X,Y,Z,A,B,C or a 4x4 (mm)
     view.trace(points_mm, name="trace")     # a polyline, e.g. the TCP path (N, 3)
     view.points(points_mm, colors=None, name="points", size_mm=25)   # workspace points
-    view.animate(times_s, axes_deg, name="kr5", trace=True)          # play controls in the panel
+    view.animate(times_s, axes_deg, name="kr5", trace=True)          # with play controls
     view.camera(position_mm, target_mm, fov_deg=45)
     view.delete("/trace"); view.show(); view.html(standalone=False); view.save("view.html")
     view.size_bytes(); view.serve()
@@ -485,8 +485,8 @@ class View:
 
     # --- animation ----------------------------------------------------------------------------
     def animate(self, times_s, axes_deg, name="kr5", trace=True, play=True, loop=False, fps=25.0):
-        """Animate robot `name` along sampled axes (N, 6) in deg at times_s (N,); play controls
-        appear under "Animations" in the viewer's panel (Open Controls).
+        """Animate robot `name` along sampled axes (N, 6) in deg at times_s (N,); the view opens
+        its panel on the play controls (play, pause, reset, a time slider).
 
         Samples are thinned to at most fps per second of motion; a joint out of
         its Table 4.1 range shows its red ring while it is out. With trace=True
@@ -562,6 +562,7 @@ class View:
                 f'<div id="{self.id}" style="width:100%;height:100%"></div></div>\n' + head
                 + "<script>\n" + _BOOT_JS.replace("__ID__", self.id).replace("__CMDS__", cmds)
                 .replace("__TARGET__", json.dumps(self._camera_target))
+                .replace("__CONTROLS__", "true" if ("a",) in self._cmds else "false")
                 + "\n</script>")
 
     def size_bytes(self, standalone=False):
@@ -764,6 +765,12 @@ _BOOT_JS = r"""(function(){
   viewer.set_dirty();
   // Orbit about the point of interest (meshcat's z-up world is three.js's (x, z, -y)).
   var c = __TARGET__; viewer.controls.target.set(c[0], c[2], -c[1]); viewer.controls.update();
+  if (__CONTROLS__) {           // an animation: show its play controls, fold the scene tree
+    viewer.gui.open();
+    if (viewer.gui.__folders["Scene"]) { viewer.gui.__folders["Scene"].close(); }
+    var rec = viewer.animator.folder.__folders["default"];
+    if (rec && rec.__folders["Recording"]) { rec.__folders["Recording"].close(); }
+  }
   viewer.set_3d_pane_size();
   window.kr5viewers = window.kr5viewers || {};
   window.kr5viewers[id] = {viewer: viewer, decode: decode};
@@ -1118,9 +1125,9 @@ def sample_moves(moves, start_deg=HOME_DEG, dt_s=0.02):
 def simulate(moves, start_deg=HOME_DEG, view=None, name="kr5", dt_s=0.02, display=True, targets=True):
     """Animate a program of moves (viz.PTP / LIN / CIRC) from start_deg: (view, motion).
 
-    The view shows the robot playing the motion (play controls under "Animations"
-    in the viewer's panel), the flange trace and red rings on any axis while it is
-    out of its range; the Motion lists the problems found on the way.
+    The view shows the robot playing the motion (with play controls and a time
+    slider), the flange trace and red rings on any axis while it is out of its
+    range; the Motion lists the problems found on the way.
 
     Example:
         >>> view, m = simulate([PTP([30, -90, 90, 0, 45, 0])], display=False)
