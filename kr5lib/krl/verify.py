@@ -11,7 +11,22 @@ from collections import namedtuple
 
 import numpy as np
 
-__all__ = ["Blend", "via_point_blend", "CycloidError", "intended_cycloid", "cycloid_error", "read_log_csv"]
+__all__ = ["seed_loop_points", "Blend", "via_point_blend", "CycloidError", "intended_cycloid", "cycloid_error", "read_log_csv"]
+
+def seed_loop_points(q0, qf, duration_s, steps):
+    """The points of the seed's own cycloid loop (Appendix A), mistakes included, and their times.
+
+    ``FOR I = 1 TO N STEP 2``, point ``q0 + (qf - q0) ((I+1)/(N-1) - SIN(I*360/(N-1))/6.2831853)``;
+    the time of point I is taken as I T / N, where the seed meant it to be. Returns (t (k,), q (k,)).
+
+    >>> t, q = seed_loop_points(60.0, 120.0, 3.0, 100)
+    >>> len(q), round(float(q[-1]), 3)          # 50 points, the last one beyond 120
+    (50, 120.606)
+    """
+    I = np.arange(1, steps + 1, 2)
+    frac = (I + 1) / (steps - 1) - np.sin(np.radians(I * 360.0 / (steps - 1))) / 6.2831853
+    return I * duration_s / steps, q0 + (qf - q0) * frac
+
 
 Blend = namedtuple("Blend", "tau miss_deg")
 Blend.__doc__ = """A via-point blend: its time tau (s) and how far each axis misses the point (deg)."""
