@@ -379,7 +379,12 @@ def summary(chapter: str | None = None) -> None:
     if not chapters:
         print("No task has been checked yet: run the check cells first.")
         return None
-    tasks = [t for c in chapters for t in tasks_of(c)]
+    try:
+        tasks = [t for c in chapters for t in tasks_of(c)]
+    except Exception as e:      # a broken chapter module must not crash the student's notebook
+        print(f"The tasks of chapter(s) {', '.join(chapters)} failed to load ({type(e).__name__}: {e}); "
+              "please tell your instructor.")
+        return None
     score, maximum, rows = tally(_RESULTS, tasks)
     print(table(rows, score, maximum))
     if maximum and score == maximum:
