@@ -32,7 +32,7 @@ def thousand_moves_text(seed=5):
         if k % 10 == 9:
             lines.append(f"CYCLOID AXIS {axes} 4 20")
         else:
-            cont = " C_PTP" if k % 3 else ""
+            cont = " C_PTP" if k % 3 and k < 998 else ""      # the last move stops
             lines.append(f"TRAP AXIS {axes} {int(rng.integers(20, 101))}{cont}")
         if k % 50 == 49:
             lines.append("WAIT SEC 0.1")
