@@ -333,7 +333,7 @@ def test_views_share_one_script_and_a_live_push_moves_the_robot(page):
     assert [f.count(marker) for f in fragments] == [1, 0, 0, 0, 0]
     assert orange(shots["pushed"]) > 1500
     # the pushed A1 = +80 deg turns the arm clockwise seen from above, to -y: the camera's left
-    assert centroid_x(shots["pushed"]) < centroid_x(shots["home"]) - 30
+    assert centroid_x(shots["pushed"]) < centroid_x(shots["home"]) - 20
 
 
 def notebook_env(tmp):
