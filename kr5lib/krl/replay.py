@@ -1071,12 +1071,24 @@ def _sample(interp, file):
     # the TCP pose in $BASE with $TOOL, as they were when each motion was programmed
     T = kuka.forward_matrix(axes)
     frame_of[frame_of < 0] = len(blocks) - 1 if blocks else -1
-    pose = np.empty((n, 6))
     default = (np.eye(4), np.eye(4))
-    for k in np.unique(frame_of):
-        sel = frame_of == k
-        inv_base, tool = (blocks[k][4] if k >= 0 and blocks[k][4] is not None else default)
-        pose[sel] = kuka.matrix_to_pose(inv_base @ T[sel] @ tool)
+    # frames of every row, then one product per run of rows with the same frames
+    tcp_of = [(b[4] if b[4] is not None else default) for b in blocks] or [default]
+    change = np.flatnonzero(np.diff(frame_of)) + 1
+    starts_ = np.concatenate([[0], change])
+    ends_ = np.concatenate([change, [n]])
+    bounds = list(zip(starts_, ends_))           # the runs of rows that belong to one block
+    k0 = 0
+    while k0 < len(bounds):
+        frames = tcp_of[max(frame_of[bounds[k0][0]], 0)]
+        k1 = k0 + 1                               # join the following runs with the same frames
+        while k1 < len(bounds) and all(np.array_equal(x, y) for x, y in
+                                       zip(tcp_of[max(frame_of[bounds[k1][0]], 0)], frames)):
+            k1 += 1
+        a, b = bounds[k0][0], bounds[k1 - 1][1]
+        T[a:b] = frames[0] @ T[a:b] @ frames[1]
+        k0 = k1
+    pose = kuka.matrix_to_pose(T)
     rsi = np.zeros(n, bool)
     if ctrl.events:
         # an RSI call takes effect when the motion before it ends (marks: motion index -> start time)
