@@ -679,9 +679,14 @@ class Server:
 
         import zmq
 
+        import threading
+
+        # PR_SET_PDEATHSIG fires when the starting *thread* ends: use it from the main thread
+        # only (where a kernel runs its cells); the pid watchdog covers the other cases.
+        on_main = threading.current_thread() is threading.main_thread()
         self.proc = subprocess.Popen([sys.executable, "-u", "-c", _SERVER_MAIN, str(os.getpid())],
                                      stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                                     preexec_fn=_die_with_parent if os.name == "posix" else None)
+                                     preexec_fn=_die_with_parent if os.name == "posix" and on_main else None)
         self.pid = self.proc.pid
         self.zmq_url = self.web_url = None
         deadline = time.monotonic() + timeout_s
