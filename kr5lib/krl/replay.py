@@ -379,6 +379,7 @@ class _Interp:
         self.ctrl = Controller(start_axes)
         self.current = None if start_axes is None else np.asarray(start_axes, float)
         self.handles = 0
+        self._tcp_cache = {}
         self._system()
         if dat_module is not None:
             self.run_block(dat_module.body, dat_module.file)
@@ -777,7 +778,12 @@ class _Interp:
 
     def _tcp(self):
         """(inverse of $BASE, $TOOL) as 4x4 frames: what the log's X..C of the motions refer to."""
-        return np.linalg.inv(self._frame("$BASE")), self._frame("$TOOL")
+        key = tuple(tuple(float(self.vars[n].value.get(c, 0.0)) for c in _COMPONENTS["FRAME"])
+                    for n in ("$BASE", "$TOOL"))
+        cached = self._tcp_cache.get(key)
+        if cached is None:
+            cached = self._tcp_cache[key] = (np.linalg.inv(self._frame("$BASE")), self._frame("$TOOL"))
+        return cached
 
     def _pos_act(self):
         from kr5lib import kuka
