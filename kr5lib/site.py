@@ -5,7 +5,8 @@ kernel and exported to ``OUTDIR/NN_name.html``; ``OUTDIR/index.html`` lists the 
 Plots are embedded as images and 3D views (kr5lib.viz) carry their scene and the viewer
 script inside the page, so the whole folder works from the disk, with no kernel, server or
 network: the export's usual CDN links (require.js, MathJax, the widget manager) are replaced
-by a local stub, so equations show as their LaTeX source and widgets (sliders) as text.
+by a local stub. Equations are drawn as images by matplotlib's mathtext where it can (matrices
+stay as their LaTeX source), and widgets (sliders) do not show: they need a kernel.
 
 A notebook that raises keeps its page, with the error in it, and is flagged in the index;
 the command then exits with status 1 so that a build script notices.
@@ -82,9 +83,89 @@ def execute_notebook(path: Path, env: dict, timeout_s: float = DEFAULT_TIMEOUT_S
     return nb, errors, time.monotonic() - t0
 
 
+_TEX_SUBS = [(r"\\le(?![a-zA-Z])", r"\\leq"), (r"\\ge(?![a-zA-Z])", r"\\geq"),
+             (r"\\(?:text|operatorname)\{", r"\\mathrm{"), (r"\\,", r"\\ ")]
+_CODE = re.compile(r"(```.*?```|`[^`\n]*`)", re.S)
+_DISPLAY = re.compile(r"\$\$(.+?)\$\$", re.S)
+_INLINE = re.compile(r"(?<![\\$])\$([^$\n]+?)\$(?!\$)")
+
+
+def render_math(tex: str, display: bool = False) -> str | None:
+    """LaTeX as an inline SVG image (matplotlib's mathtext), or None where mathtext cannot.
+
+    Display math keeps its equation number: ``\\tag{4.3}`` becomes "(4.3)" on the right.
+
+    >>> render_math(r"\\theta_2 = \\pm\\cos^{-1} c").startswith('<img class="kr5-math"')
+    True
+    >>> render_math(r"\\begin{pmatrix} a \\\\ b \\end{pmatrix}") is None
+    True
+    """
+    import base64
+    import io
+
+    from matplotlib import mathtext
+    from matplotlib.font_manager import FontProperties
+
+    tag = re.search(r"\\tag\{([^}]*)\}", tex)
+    body = re.sub(r"\\tag\{[^}]*\}", "", tex).strip()
+    for pattern, repl in _TEX_SUBS:
+        body = re.sub(pattern, repl, body)
+    if not body or "\\begin" in body or "\\\\" in body:
+        return None
+    buf = io.BytesIO()
+    try:
+        mathtext.math_to_image(f"${body}$", buf, format="svg", prop=FontProperties(size=14 if display else 11.5))
+    except Exception:
+        return None
+    img = (f'<img class="kr5-math" alt="{html.escape(tex.strip())}" style="vertical-align:middle" '
+           f'src="data:image/svg+xml;base64,{base64.b64encode(buf.getvalue()).decode()}">')
+    if not display:
+        return img
+    number = f'<span style="position:absolute;right:0">({html.escape(tag.group(1))})</span>' if tag else ""
+    return f'<div style="position:relative;text-align:center;margin:.6em 0">{img}{number}</div>'
+
+
+def _math_to_images(markdown: str) -> str:
+    """Markdown with its $$...$$ and $...$ turned into images (code spans left alone); what
+    mathtext cannot draw (matrices) stays as its LaTeX source in a code box."""
+    def display(m):
+        out = render_math(m.group(1), display=True)
+        return "\n\n" + (out or f'<pre class="kr5-tex">{html.escape(m.group(0))}</pre>') + "\n\n"
+
+    def inline(m):
+        return render_math(m.group(1)) or f"<code>{html.escape(m.group(0))}</code>"
+
+    parts = _CODE.split(markdown)
+    for i in range(0, len(parts), 2):
+        parts[i] = _INLINE.sub(inline, _DISPLAY.sub(display, parts[i]))
+    return "".join(parts)
+
+
+def _latex_output_to_image(out) -> None:
+    """A text/latex output (sympy's) drawn as an image; its plain text where mathtext cannot."""
+    data = out.get("data", {})
+    if "text/latex" not in data:
+        return
+    tex = data.pop("text/latex")
+    tex = tex if isinstance(tex, str) else "".join(tex)
+    tex = tex.strip().strip("$").replace("\\displaystyle", "").strip()
+    img = render_math(tex, display=True)
+    if img and "text/html" not in data:
+        data["text/html"] = img
+
+
 def export_html(nb, title: str, nav: str) -> str:
     """The executed notebook as one HTML page that needs nothing from the network."""
+    import copy
+
     from nbconvert import HTMLExporter
+
+    nb = copy.deepcopy(nb)
+    for cell in nb.cells:
+        if cell.cell_type == "markdown":
+            cell.source = _math_to_images(cell.source)
+        for out in cell.get("outputs", []):
+            _latex_output_to_image(out)
 
     exporter = HTMLExporter(template_name="lab")
     for trait in ("require_js_url", "mathjax_url", "jquery_url", "mermaid_js_url",
@@ -154,7 +235,7 @@ def build_site(outdir, notebooks=None, timeout_s: float = DEFAULT_TIMEOUT_S, log
         (out / page).write_text(text, encoding="utf-8")
         rows.append({"page": page, "title": title, "seconds": seconds,
                      "views": text.count('class="kr5-view"'),
-                     "plots": len(re.findall(r'<img[^>]+src="data:image/(?:png|svg)', text)),
+                     "plots": len(re.findall(r'<img[^>]+src="data:image/png', text)),
                      "errors": [f"cell {c}: {m}" if c else m for c, m in errors]})
         log(f"    {page}: {rows[-1]['views']} views, {rows[-1]['plots']} plots, {seconds:.1f} s"
             + (f", ERRORS: {rows[-1]['errors']}" if errors else ""))

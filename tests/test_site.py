@@ -171,6 +171,12 @@ def test_plots_are_embedded_as_images(site):
     assert len(re.findall(r'<img[^>]+src="data:image/png;base64,', text)) >= 2
 
 
+def test_equations_are_drawn_as_images(site):
+    _, out = site
+    text = (out / "00_introduction.html").read_text()
+    assert 'class="kr5-math"' in text and "$$" not in text
+
+
 def _views(page):
     return page.evaluate("""Array.from(document.querySelectorAll('.kr5-view')).map(function(v){
         v.scrollIntoView(); var r = v.getBoundingClientRect(); var inner = v.querySelector('[data-kr5]');
