@@ -8,12 +8,11 @@ a notebook shows `viz.jog()`, then the page asks the kernel to move the A1 slide
 callback a drag runs) and waits until the robot in the view has turned; the time from the
 request to the redraw is printed for a series of moves.
 """
+import base64
 import json
 import os
 import shutil
-import socket
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -25,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from kr5lib import kuka, model, viz  # noqa: E402
-from tests import browser  # noqa: E402
+from tests import browser  # noqa: E402  (tests/browser.py drives Chromium and JupyterLab)
 
 
 def timed(fn, repeat=20):
@@ -60,146 +59,19 @@ def sizes_and_times():
     print(f"  link_frames, 1000 axes sets    {timed(lambda: model.link_frames(q)) * 1e3:8.2f} ms")
 
 
-# --- JupyterLab through the DevTools protocol ---------------------------------------------------
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class DevTools:
-    """A minimal Chrome DevTools client on one page target."""
-
-    def __init__(self, port, timeout=30):
-        import urllib.request
-
-        import websocket
-
-        deadline = time.monotonic() + timeout
-        while True:
-            try:
-                targets = json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/json"))
-                page = next(t for t in targets if t["type"] == "page")
-                break
-            except Exception:
-                if time.monotonic() > deadline:
-                    raise
-                time.sleep(0.2)
-        self.ws = websocket.create_connection(page["webSocketDebuggerUrl"], timeout=timeout)
-        self.n = 0
-
-    def call(self, method, **params):
-        self.n += 1
-        self.ws.send(json.dumps({"id": self.n, "method": method, "params": params}))
-        while True:
-            msg = json.loads(self.ws.recv())
-            if msg.get("id") == self.n:
-                if "error" in msg:
-                    raise RuntimeError(f"{method}: {msg['error']}")
-                return msg.get("result", {})
-
-    def eval(self, expression, await_promise=True):
-        r = self.call("Runtime.evaluate", expression=expression, awaitPromise=await_promise, returnByValue=True)
-        if "exceptionDetails" in r:
-            raise RuntimeError(f"{expression[:80]}...: {r['exceptionDetails']}")
-        return r["result"].get("value")
-
-    def wait_for(self, expression, timeout=60, every=0.2):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if self.eval(expression):
-                return True
-            time.sleep(every)
-        raise TimeoutError(expression)
-
-
-LIVE_NOTEBOOK = {
-    "cells": [{"cell_type": "code", "metadata": {}, "execution_count": None, "outputs": [],
-               "source": "from kr5lib import viz\nview, box = viz.jog([0, -90, 90, 0, 0, 0])"}],
-    "metadata": {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"}},
-    "nbformat": 4, "nbformat_minor": 5,
-}
-
-# The A1 link's world matrix element that changes when A1 turns (x of its x axis: cos A1).
-_A1_PROBE = ("(function(){var v = Object.values(window.kr5viewers || {})[0]; if (!v) return null;"
-             " var o = v.viewer.scene_tree.find(['meshcat','kr5','column']).object;"
-             " o.updateMatrixWorld(true); return o.matrixWorld.elements[0];})()")
-
-
 def live_round_trip(moves=12, screenshot=None):
-    """Start JupyterLab and Chromium, show viz.jog(), and time slider moves to redraws."""
-    work = Path(tempfile.mkdtemp(prefix="kr5-lab-"))
-    env = dict(os.environ)
-    for var in ("JUPYTER_CONFIG_DIR", "JUPYTER_DATA_DIR", "JUPYTER_RUNTIME_DIR", "IPYTHONDIR", "MPLCONFIGDIR"):
-        env[var] = str(work / var.lower())
-        Path(env[var]).mkdir(parents=True)
-    (work / "nb").mkdir()
-    (work / "nb" / "live.ipynb").write_text(json.dumps(LIVE_NOTEBOOK))
-    lab_port, dbg_port, token = free_port(), free_port(), "kr5bench"
-    lab = subprocess.Popen([sys.executable, "-m", "jupyterlab", "--no-browser", "--allow-root",
-                            f"--port={lab_port}", "--ip=127.0.0.1", f"--IdentityProvider.token={token}",
-                            f"--notebook-dir={work / 'nb'}", "--LabApp.expose_app_in_browser=True",
-                            "--LabApp.news_url=", "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate"],
-                           env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    profile = tempfile.mkdtemp(prefix="kr5-chromium-")
-    chrome = None
+    """Show viz.jog() in a real JupyterLab and time slider moves to redraws (ms each)."""
+    work = Path(tempfile.mkdtemp(prefix="kr5-bench-"))
     try:
-        url = f"http://127.0.0.1:{lab_port}/lab/tree/live.ipynb?token={token}"
-        import urllib.request
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                urllib.request.urlopen(f"http://127.0.0.1:{lab_port}/api?token={token}")
-                break
-            except Exception:
-                if time.monotonic() > deadline:
-                    raise RuntimeError("JupyterLab did not start")
-                time.sleep(0.3)
-        chrome = subprocess.Popen([browser.CHROMIUM, *browser.FLAGS, f"--user-data-dir={profile}",
-                                   f"--remote-debugging-port={dbg_port}", "--window-size=1200,900", url],
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=dict(os.environ, HOME=profile))
-        dt = DevTools(dbg_port)
-        dt.wait_for("!!(window.jupyterapp && document.querySelector('.jp-Notebook'))", timeout=90)
-        dt.wait_for("!!(window.jupyterapp.shell.currentWidget && window.jupyterapp.shell.currentWidget.sessionContext"
-                    " && window.jupyterapp.shell.currentWidget.sessionContext.session"
-                    " && window.jupyterapp.shell.currentWidget.sessionContext.session.kernel)", timeout=90)
-        dt.eval("window.jupyterapp.commands.execute('notebook:run-all-cells')")
-        dt.wait_for(f"{_A1_PROBE} !== null", timeout=90)
-        dt.wait_for("document.querySelectorAll('.widget-slider').length >= 6", timeout=60)
-        time.sleep(1.0)
-        latencies = []
-        for k in range(moves):
-            a1 = 10.0 + 10.0 * k
-            expected = float(np.cos(np.radians(-a1)))   # column's x axis: A1 turns about -z (KUKA signs)
-            ms = dt.eval(f"""(async function(){{
-                var kernel = window.jupyterapp.shell.currentWidget.sessionContext.session.kernel;
-                var t0 = performance.now();
-                kernel.requestExecute({{code: "box.children[0].value = {a1}", silent: true}});
-                while (Math.abs({_A1_PROBE} - ({expected})) > 1e-6) {{
-                    if (performance.now() - t0 > 10000) return -1;
-                    await new Promise(r => setTimeout(r, 2));
-                }}
-                return performance.now() - t0; }})()""")
-            latencies.append(ms)
-        if screenshot:
-            shot = dt.call("Page.captureScreenshot", format="png")
-            import base64
-            Path(screenshot).write_bytes(base64.b64decode(shot["data"]))
+        (work / "live.ipynb").write_text(json.dumps(browser.JOG_NOTEBOOK))
+        with browser.jupyterlab_page(work, "live.ipynb") as page:
+            browser.run_jog_notebook(page)
+            latencies = [browser.move_a1_and_wait(page, 10.0 + 10.0 * k) for k in range(moves)]
+            if screenshot:
+                shot = page.call("Page.captureScreenshot", format="png")
+                Path(screenshot).write_bytes(base64.b64decode(shot["data"]))
         return latencies
     finally:
-        if chrome is not None:
-            chrome.terminate()
-            try:
-                chrome.wait(10)
-            except subprocess.TimeoutExpired:
-                chrome.kill()
-        lab.terminate()
-        try:
-            lab.wait(15)
-        except subprocess.TimeoutExpired:
-            lab.kill()
-        shutil.rmtree(profile, ignore_errors=True)
         shutil.rmtree(work, ignore_errors=True)
 
 

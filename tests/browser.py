@@ -6,13 +6,23 @@ afterwards, and a --virtual-time-budget so the page has drawn before the shot.
 
     from tests.browser import screenshot
     png = screenshot("/tmp/view.html", width=800, height=600)   # -> Path of the PNG
+
+and a JupyterLab session in a real Chromium, driven through the DevTools protocol:
+
+    with jupyterlab_page(notebook_dir, "live.ipynb") as page:
+        page.eval("window.jupyterapp.commands.execute('notebook:run-all-cells')")
 """
 from __future__ import annotations
 
+import contextlib
+import json
 import os
 import shutil
+import socket
 import subprocess
+import sys
 import tempfile
+import time
 from pathlib import Path
 
 CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
@@ -60,3 +70,154 @@ def screenshot(page, out_png=None, width=900, height=600, budget_ms=8000, timeou
         return out_png
     finally:
         shutil.rmtree(profile, ignore_errors=True)
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class DevTools:
+    """A minimal Chrome DevTools client on one page target."""
+
+    def __init__(self, port, timeout=30):
+        import urllib.request
+
+        import websocket
+
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                targets = json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/json"))
+                page = next(t for t in targets if t["type"] == "page")
+                break
+            except Exception:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.2)
+        self.ws = websocket.create_connection(page["webSocketDebuggerUrl"], timeout=timeout)
+        self.n = 0
+
+    def call(self, method, **params):
+        self.n += 1
+        self.ws.send(json.dumps({"id": self.n, "method": method, "params": params}))
+        while True:
+            msg = json.loads(self.ws.recv())
+            if msg.get("id") == self.n:
+                if "error" in msg:
+                    raise RuntimeError(f"{method}: {msg['error']}")
+                return msg.get("result", {})
+
+    def eval(self, expression, await_promise=True):
+        r = self.call("Runtime.evaluate", expression=expression, awaitPromise=await_promise, returnByValue=True)
+        if "exceptionDetails" in r:
+            raise RuntimeError(f"{expression[:80]}...: {r['exceptionDetails']}")
+        return r["result"].get("value")
+
+    def wait_for(self, expression, timeout=60, every=0.2):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.eval(expression):
+                return True
+            time.sleep(every)
+        raise TimeoutError(expression)
+
+
+
+@contextlib.contextmanager
+def jupyterlab_page(notebook_dir, notebook, width=1200, height=900):
+    """JupyterLab on notebook_dir with `notebook` open in headless Chromium; yields a DevTools.
+
+    Jupyter's state goes to a temporary folder; the server and the browser are stopped (and
+    their folders removed) on exit. The page exposes window.jupyterapp.
+    """
+    import urllib.request
+
+    if not available():
+        raise RuntimeError(f"{CHROMIUM} not found: the browser checks need Debian's chromium")
+    work = Path(tempfile.mkdtemp(prefix="kr5-lab-"))
+    env = dict(os.environ)
+    for var in ("JUPYTER_CONFIG_DIR", "JUPYTER_DATA_DIR", "JUPYTER_RUNTIME_DIR", "IPYTHONDIR", "MPLCONFIGDIR"):
+        env[var] = str(work / var.lower())
+        Path(env[var]).mkdir(parents=True)
+    lab_port, dbg_port, token = free_port(), free_port(), "kr5test"
+    lab = subprocess.Popen([sys.executable, "-m", "jupyterlab", "--no-browser", "--allow-root",
+                            f"--port={lab_port}", "--ip=127.0.0.1", f"--IdentityProvider.token={token}",
+                            f"--notebook-dir={notebook_dir}", "--LabApp.expose_app_in_browser=True"],
+                           env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    profile = tempfile.mkdtemp(prefix="kr5-chromium-")
+    chrome = None
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                urllib.request.urlopen(f"http://127.0.0.1:{lab_port}/api?token={token}")
+                break
+            except Exception:
+                if lab.poll() is not None or time.monotonic() > deadline:
+                    raise RuntimeError("JupyterLab did not start")
+                time.sleep(0.3)
+        url = f"http://127.0.0.1:{lab_port}/lab/tree/{notebook}?token={token}"
+        chrome = subprocess.Popen([CHROMIUM, *FLAGS, f"--user-data-dir={profile}",
+                                   f"--remote-debugging-port={dbg_port}", f"--window-size={width},{height}", url],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                  env=dict(os.environ, HOME=profile))
+        page = DevTools(dbg_port)
+        page.wait_for("!!(window.jupyterapp && document.querySelector('.jp-Notebook'))", timeout=90)
+        page.wait_for("!!(window.jupyterapp.shell.currentWidget && window.jupyterapp.shell.currentWidget.sessionContext"
+                      " && window.jupyterapp.shell.currentWidget.sessionContext.session"
+                      " && window.jupyterapp.shell.currentWidget.sessionContext.session.kernel)", timeout=90)
+        yield page
+    finally:
+        for proc in (chrome, lab):
+            if proc is None:
+                continue
+            proc.terminate()
+            try:
+                proc.wait(15)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        shutil.rmtree(profile, ignore_errors=True)
+        shutil.rmtree(work, ignore_errors=True)
+
+
+# --- the live slider path of kr5lib.viz.jog() in JupyterLab -----------------------------------
+
+JOG_NOTEBOOK = {
+    "cells": [{"cell_type": "code", "metadata": {}, "execution_count": None, "outputs": [],
+               "source": "from kr5lib import viz\nview, box = viz.jog([0, -90, 90, 0, 0, 0])"}],
+    "metadata": {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"}},
+    "nbformat": 4, "nbformat_minor": 5,
+}
+
+# x of the column link's x axis in the page's scene: cos(A1) (A1 turns the column about z)
+A1_PROBE = ("(function(){var v = Object.values(window.kr5viewers || {})[0]; if (!v) return null;"
+            " var o = v.viewer.scene_tree.find(['meshcat','kr5','column']).object;"
+            " o.updateMatrixWorld(true); return o.matrixWorld.elements[0];})()")
+
+
+def run_jog_notebook(page, timeout=90):
+    """Run all cells of JOG_NOTEBOOK and wait for its view and its six sliders."""
+    page.eval("window.jupyterapp.commands.execute('notebook:run-all-cells')")
+    page.wait_for(f"{A1_PROBE} !== null", timeout=timeout)
+    page.wait_for("document.querySelectorAll('.widget-slider').length >= 6", timeout=timeout)
+    time.sleep(0.5)
+
+
+def move_a1_and_wait(page, a1_deg, timeout_ms=10000):
+    """Ask the kernel to move the A1 slider (what a drag does) and wait until the view's
+    column has turned there; returns the milliseconds it took, or -1 if it never did."""
+    import math
+
+    expected = math.cos(math.radians(a1_deg))
+    return page.eval(f"""(async function(){{
+        var kernel = window.jupyterapp.shell.currentWidget.sessionContext.session.kernel;
+        var t0 = performance.now();
+        kernel.requestExecute({{code: "box.children[0].value = {a1_deg}", silent: true}});
+        while (Math.abs({A1_PROBE} - ({expected})) > 1e-6) {{
+            if (performance.now() - t0 > {timeout_ms}) return -1;
+            await new Promise(r => setTimeout(r, 2));
+        }}
+        return performance.now() - t0; }})()""")

@@ -521,3 +521,15 @@ def test_an_animated_view_opens_its_play_controls(page):
         return int(np.sum(a.max(axis=2) < 40))
 
     assert dark_panel(shots["animated"]) > 10 * dark_panel(shots["home"]) > 0
+
+
+@pytest.mark.browser
+@pytest.mark.notebooks
+def test_sliders_move_the_robot_live_in_jupyterlab(tmp_path):
+    """The whole live path: JupyterLab, the jog sliders' kernel callback, the page channel, the view."""
+    (tmp_path / "live.ipynb").write_text(json.dumps(browser.JOG_NOTEBOOK))
+    with browser.jupyterlab_page(tmp_path, "live.ipynb") as page:
+        browser.run_jog_notebook(page)
+        assert page.eval(browser.A1_PROBE) == pytest.approx(1.0)          # A1 = 0 at the start
+        waited = [browser.move_a1_and_wait(page, a1) for a1 in (60.0, -120.0)]
+    assert all(0 <= ms < 5000 for ms in waited), f"the view did not follow the slider: {waited} ms"
