@@ -174,7 +174,9 @@ def test_plots_are_embedded_as_images(site):
 def test_equations_are_drawn_as_images(site):
     _, out = site
     text = (out / "00_introduction.html").read_text()
-    assert 'class="kr5-math"' in text and "$$" not in text
+    assert 'class="kr5-math"' in text
+    visible = re.sub(r'alt="[^"]*"', "", re.sub(r"<script.*?</script>", "", text, flags=re.S))
+    assert "$$" not in visible and r"\sqrt" not in visible
 
 
 def _views(page):
