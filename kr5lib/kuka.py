@@ -54,6 +54,7 @@ _OFFSET = np.array([0.0, 0.0, 90.0, 0.0, 0.0, 0.0])
 FLANGE_IN_6 = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
 _LIMIT_TOL = 1e-9        # deg: what rounding may put an axis past its limit
 _GIMBAL = 1e-10          # cos B below which B counts as +-90 deg
+_SNAP = 1e-9             # deg: solutions this close to a bit's boundary are put on it
 
 
 class AxisLimitError(KinematicsError):
@@ -372,6 +373,11 @@ def _within_limits(rows):
     cand[:, :, 5] += _SHIFTS[:, 1]
     cand = cand.reshape(-1, 6)
     cand = np.clip(cand[np.all((cand >= lo) & (cand <= hi), axis=1)], LIMITS[:, 0], LIMITS[:, 1])
+    # rounding leaves -1e-15 where the angle is 0 (or A3 a hair below phi): put such values
+    # on the boundary itself, so that the turn and status bits come out as intended
+    cand[np.abs(cand) < _SNAP] = 0.0
+    a3 = cand[:, 2]
+    a3[np.abs(a3 - PHI_DEG) < _SNAP] = PHI_DEG
     if len(cand) > 1:
         keys = [tuple(r) for r in np.round(cand, 7).tolist()]
         keep = [i for i, k in enumerate(keys) if k not in keys[:i]]

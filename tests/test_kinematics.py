@@ -353,3 +353,13 @@ def test_sincos_agrees_with_numpy():
     assert np.isnan(s[~fin]).all() and np.isnan(c[~fin]).all()
     s2, c2 = sincos(x[:10].reshape(2, 5))
     assert s2.shape == (2, 5) and np.allclose(s2, np.sin(x[:10].reshape(2, 5)))
+
+
+def test_zero_axes_come_back_as_zero_so_the_turn_bits_hold():
+    # A1 = A4 = A6 = 0 and A5 = 0: rounding must not turn 0 into -1e-15 (T bit set)
+    for axes in ([0.0, -90.0, 90.0, 0.0, 0.0, 0.0], [0.0, -45.0, 100.0, 0.0, 30.0, 0.0],
+                 [0.0, -60.0, kuka.PHI_DEG, 0.0, -20.0, 0.0]):
+        s, t = kuka.status_turn(axes)
+        one = kuka.inverse(kuka.forward(axes), s, t)
+        assert np.array_equal(one[0] == 0.0, np.asarray(axes) == 0.0)
+        assert kuka.status_turn(one[0]) == (s, t)
