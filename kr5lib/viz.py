@@ -231,6 +231,8 @@ class View:
         for key in [k for k in self._cmds if k[1] == path or k[1].startswith(path + "/")]:
             del self._cmds[key]
             self._clones.pop(key, None)
+        for name in [n for n in self._robots if ("/" + n) == path or ("/" + n).startswith(path + "/")]:
+            del self._robots[name]
         self._put(("d", path), {"type": "delete", "path": _abs(path)})
         return self
 

@@ -533,3 +533,13 @@ def test_sliders_move_the_robot_live_in_jupyterlab(tmp_path):
         assert page.eval(browser.A1_PROBE) == pytest.approx(1.0)          # A1 = 0 at the start
         waited = [browser.move_a1_and_wait(page, a1) for a1 in (60.0, -120.0)]
     assert all(0 <= ms < 5000 for ms in waited), f"the view did not follow the slider: {waited} ms"
+
+
+def test_delete_removes_a_robot_and_its_commands():
+    view = viz.View().robot(HOME).robot(HOME, name="other", offset_mm=(0, 1500, 0))
+    view.delete("/other")
+    assert "other" not in view._robots
+    assert not [k for k in view._cmds if k[1].startswith("/other/")]
+    with pytest.raises(KeyError, match="no robot named 'other'"):
+        view.set_axes(HOME, name="other")
+    assert transform_of(view, "/kr5/wrist") is not None       # the first robot stays
