@@ -44,8 +44,8 @@ def _frame(axis):
     """Two unit vectors u, v with (u, v, axis) right-handed."""
     w = np.asarray(axis, float)
     w = w / np.linalg.norm(w)
-    helper = np.array([1.0, 0, 0]) if abs(w[0]) < 0.9 else np.array([0, 1.0, 0])
-    u = np.cross(helper, w)
+    other = np.array([1.0, 0, 0]) if abs(w[0]) < 0.9 else np.array([0, 1.0, 0])
+    u = np.cross(other, w)
     u /= np.linalg.norm(u)
     return u, np.cross(w, u), w
 

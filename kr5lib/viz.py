@@ -13,7 +13,7 @@ sends the seven new link transforms to the page through a small ipywidgets chann
 65 ms from slider to redraw in bench/viz.py). Other changes to a view after it was shown
 appear when it is shown again (`view.show()`, or `view` as the last line of a cell).
 
-Size: meshcat's viewer script is 0.85 MB; it goes into the page once per kernel session,
+Size: meshcat's viewer script is 0.85 MB; it goes into the page once per kernel (each restart),
 with the first view shown. A view then carries only its scene (bench/viz.py): one robot
 77 kB (the meshes as indexed float32 geometry, base64), eight robots 176 kB (every robot
 in a page is a copy of one hidden set of meshes), a 10 s animation at 25 frames/s about
@@ -399,8 +399,8 @@ class View:
         if length < 1e-9:          # frames at one point (the wrist centre): no stick
             return
         y = d / length                                     # meshcat cylinders stand along y
-        helper = np.array([1.0, 0, 0]) if abs(y[0]) < 0.9 else np.array([0, 0, 1.0])
-        x = np.cross(y, helper)
+        other = np.array([1.0, 0, 0]) if abs(y[0]) < 0.9 else np.array([0, 0, 1.0])
+        x = np.cross(y, other)
         x /= np.linalg.norm(x)
         z = np.cross(x, y)
         M = np.eye(4)

@@ -7,7 +7,7 @@ afterwards, and a --virtual-time-budget so the page has drawn before the shot.
     from tests.browser import screenshot
     png = screenshot("/tmp/view.html", width=800, height=600)   # -> Path of the PNG
 
-and a JupyterLab session in a real Chromium, driven through the DevTools protocol:
+and JupyterLab in a real Chromium, driven through the DevTools protocol:
 
     with jupyterlab_page(notebook_dir, "live.ipynb") as page:
         page.eval("window.jupyterapp.commands.execute('notebook:run-all-cells')")

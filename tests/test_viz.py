@@ -114,7 +114,7 @@ def test_bad_input_is_named():
 
 # --- HTML and its size -------------------------------------------------------------------------
 
-def test_viewer_script_goes_into_the_page_once_per_kernel_session():
+def test_viewer_script_goes_into_the_page_once_per_kernel():
     viz.reset_page()
     first = viz.View().robot()._repr_html_()
     second = viz.View().robot()._repr_html_()
