@@ -37,6 +37,7 @@ DEFAULT_TIMEOUT_S = 120.0
 
 _CHECK_CALL = re.compile(r"""grading\.check\(\s*["'](\d\d)\.""")
 _FILE_CHAPTER = re.compile(r"^(\d\d)_")
+_RECORD_KEYS = ("task", "title", "points", "max", "status", "message")
 
 
 def _chapters(path: Path, sources: list[str], recorded: dict) -> list[str]:
@@ -55,9 +56,10 @@ def _read_results(path: Path) -> dict:
         for line in path.read_text(encoding="utf-8").splitlines():
             try:
                 r = json.loads(line)
-                recorded[r["task"]] = r            # the last check of a task counts
-            except (ValueError, KeyError, TypeError):
+            except ValueError:
                 continue
+            if isinstance(r, dict) and all(k in r for k in _RECORD_KEYS) and isinstance(r["task"], str):
+                recorded[r["task"]] = r            # the last check of a task counts
     return recorded
 
 

@@ -264,7 +264,7 @@ def graded():
             "inflates": _nb(d / "01_inflates.ipynb", good,
                           "import json, os\nopen(os.environ['KR5_GRADE_RESULTS'], 'a').write(json.dumps("
                           "{'task': '01.dh_transform', 'title': '', 'points': 50, 'max': 50, "
-                          "'status': 'not yet', 'message': ''}) + '\\n')"),
+                          "'status': 'not yet', 'message': ''}) + '\\n' + 'not json\\n' + '{\"task\": 3}\\n')"),
             "not_json": d / "01_not_json.ipynb",
         }
         nbs["not_json"].write_text("{ this is not a notebook")
