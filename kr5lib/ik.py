@@ -129,12 +129,13 @@ def kr5_arc(T06, near=None):
     return np.ascontiguousarray(th.transpose(2, 1, 0)).reshape(shape + (8, 6))
 
 
-def branches(p, x6, z6, near1=0.0, near4=0.0):
+def branches(p, x6, z6, near1=0.0, near4=0.0, out=None):
     """The eight branches of :func:`kr5_arc` for N poses given as rows of 1-D arrays.
 
     ``p``, ``x6``, ``z6`` are ``(3, N)``: the origin and the x and z axes of frame 6 (the
-    columns of T_0^6 that the solution needs). Returns ``(6, 8, N)``: joint, branch, pose.
-    Keeping the pose index last lets every step below run over long contiguous arrays.
+    columns of T_0^6 that the solution needs). Returns ``(6, 8, N)``: joint, branch, pose,
+    written into ``out`` when it is given. Keeping the pose index last lets every step
+    below run over long contiguous arrays.
     """
     xw, yw, zw = np.asarray(p, dtype=float) - B6 * np.asarray(z6, dtype=float)   # eq. 4.8
     rho = np.sqrt(xw * xw + yw * yw)
@@ -148,7 +149,7 @@ def branches(p, x6, z6, near1=0.0, near4=0.0):
         sb = np.where(on_axis, np.sin(near1), yw / safe)
     else:
         base, cb, sb = np.arctan2(yw, xw), xw / rho, yw / rho
-    t1 = np.stack([base, np.where(base > 0, base - np.pi, base + np.pi)])            # (2 s, N)
+    t1 = np.stack([base, base - np.copysign(np.pi, base)])                           # (2 s, N)
     c1, s1, r = cb * _PM, sb * _PM, rho * _PM                                       # (2 s, N)
 
     # elbow: the 2R arm of eq. 4.3-4.4 from the shoulder joint to the wrist centre
@@ -208,12 +209,15 @@ def branches(p, x6, z6, near1=0.0, near4=0.0):
     t6 = np.arctan2(-s4 * m00 + c4 * m10, m22 * (c4 * m00 + s4 * m10) + s5 * m20)
 
     # (joint, wrist, elbow, shoulder, N): branch index = shoulder + 2 elbow + 4 wrist
-    th = np.empty((6, 2, 2, 2) + xw.shape)
+    if out is None:
+        out = np.empty((6, 8) + xw.shape)
+    th = out.view()
+    th.shape = (6, 2, 2, 2) + xw.shape          # a view, never a copy (raises otherwise)
     th[0] = np.where(reach, t1, np.nan)
     th[1] = t2
     th[2] = t3
     th[3, 0], th[4, 0], th[5, 0] = t4, t5, t6
-    th[3, 1] = np.where(t4 > 0, t4 - np.pi, t4 + np.pi)
-    th[4, 1] = -t5
-    th[5, 1] = np.where(t6 > 0, t6 - np.pi, t6 + np.pi)
-    return th.reshape((6, 8) + xw.shape)
+    np.subtract(t4, np.copysign(np.pi, t4), out=th[3, 1])
+    np.negative(t5, out=th[4, 1])
+    np.subtract(t6, np.copysign(np.pi, t6), out=th[5, 1])
+    return out

@@ -261,30 +261,34 @@ def inverse_batch(poses, near=None):
     else:
         near_dh = np.ascontiguousarray(
             axes_to_dh(np.broadcast_to(np.asarray(near, dtype=float), poses.shape)).reshape(-1, 6).T)
-    out = np.empty((n, 8, 6))
+    # solved and converted in (joint, branch, pose) order, handed out as a (pose, branch,
+    # joint) view of it: the layout that keeps every step over contiguous rows
+    th = np.empty((6, 8, n))
     for sl in _blocks(n):
-        out[sl] = _inverse_rows(rows[:, sl], None if near_dh is None else near_dh[:, sl])
-    return out.reshape(poses.shape[:-1] + (8, 6))
+        _inverse_rows(rows[:, sl], None if near_dh is None else near_dh[:, sl], out=th[:, :, sl])
+    return th.transpose(2, 1, 0).reshape(poses.shape[:-1] + (8, 6))
 
 
-def _inverse_rows(rows, near_dh):
-    """:func:`inverse_batch` of poses given as 6 rows of N values; returns ``(N, 8, 6)``."""
-    x, y, z, a, b, c = rows
+def _inverse_rows(rows, near_dh, out=None):
+    """The branches of poses given as 6 rows of N values, as axes ``(6, 8, N)`` in ``out``."""
     (sa, sb, sc), (ca, cb, cc) = sincos(np.radians(rows[3:6]))
     # the flange's x (out of the flange) is z6 and its z is x6 (FLANGE_IN_6)
     xf = np.stack([ca * cb, sa * cb, -sb])
     zf = np.stack([ca * sb * cc + sa * sc, sa * sb * cc - ca * sc, cb * cc])
     near1, near4 = (0.0, 0.0) if near_dh is None else (near_dh[0], near_dh[3])
-    th = ik.branches(rows[0:3] * 0.001, zf, xf, near1, near4)          # (6, 8, N)
-    th *= (_SIGN * (180.0 / np.pi))[:, None, None]
-    th += _OFFSET[:, None, None]
-    # A2 and A3 may come out a turn away; the others are in [-180, 180] already
-    th[1:3] -= 360.0 * (th[1:3] > 180.0)
-    th[1:3] += 360.0 * (th[1:3] <= -180.0)
+    th = ik.branches(rows[0:3] * 0.001, zf, xf, near1, near4, out=out)  # (6, 8, N)
+    th *= _DEG_SIGN
+    th += _OFFSET[:, None, None]                # (+ 0.0 also turns -0.0 into 0.0)
+    # A3 = phi - q2 may come out a turn high; the others are in [-180, 180] already
+    a3 = th[2]
+    a3[a3 > 180.0] -= 360.0
     low = th <= -180.0
     if low.any():
         th[low] += 360.0
-    return th.transpose(2, 1, 0)
+    return th
+
+
+_DEG_SIGN = (_SIGN * (180.0 / np.pi))[:, None, None]
 
 
 def status_turn(axes_deg):
@@ -420,7 +424,7 @@ def inverse(pose, status=None, turn=None, near=None):
     if not np.isfinite(pose).all():
         raise KinematicsError(f"the pose {pose.tolist()} has a value that is not a finite number")
     near_dh = None if near is None else axes_to_dh(np.asarray(near, dtype=float).reshape(6, 1).T).T
-    branches = _inverse_rows(pose.reshape(6, 1), near_dh)[0]          # (8, 6)
+    branches = _inverse_rows(pose.reshape(6, 1), near_dh)[:, :, 0].T     # (8, 6)
     exists = ~np.isnan(branches[:, 0])                                 # a branch is all NaN or none
     if not exists.any():
         pw = ik.wrist_centre(_as_dh_frame6(pose)) * 1000.0
