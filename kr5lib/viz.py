@@ -14,7 +14,9 @@ sends the seven new link transforms to the page through a small ipywidgets chann
 appear when it is shown again (`view.show()`, or `view` as the last line of a cell).
 
 Size: meshcat's viewer script is 0.85 MB; it goes into the page once per kernel (each restart),
-with the first view shown. A view then carries only its scene (bench/viz.py): one robot
+with the first view shown, and again when the cell whose output carries it runs again or is
+deleted (JupyterLab names the cell of each request). A view then carries only its scene
+(bench/viz.py): one robot
 77 kB (the meshes as indexed float32 geometry, base64), eight robots 176 kB (every robot
 in a page is a copy of one hidden set of meshes), a 10 s animation at 25 frames/s about
 175 kB more (float32 keyframes). `View.save(path)` writes a standalone page (+0.85 MB).
@@ -77,6 +79,7 @@ _LIBRARY = "kr5lib_meshes"     # the hidden meshes every robot in a page is copi
 # meshcat's browser viewer, found without importing meshcat (which pulls in zmq and tornado)
 _VIEWER_JS = Path(importlib.util.find_spec("meshcat").origin).resolve().parent / "viewer" / "dist" / "main.min.js"
 _SCRIPT_SENT = False   # has this kernel already put the viewer script into the page?
+_SCRIPT_CELL = None    # (cell id, execution count) of the output that carries it
 
 
 def viewer_script():
@@ -578,12 +581,20 @@ class View:
         return path
 
     def _repr_html_(self):
-        global _SCRIPT_SENT
-        if self._displayed == (_execution_count(), self._version):
+        global _SCRIPT_SENT, _SCRIPT_CELL
+        run = _execution_count()
+        if self._displayed == (run, self._version):
             return None        # shown by show() in this very cell and unchanged: not twice
-        fragment = self.html(script=not _SCRIPT_SENT)
-        _SCRIPT_SENT = True
-        self._displayed = (_execution_count(), self._version)
+        cell, deleted = _cell_of_request()
+        # The script goes again with this view if the output that carried it is being replaced
+        # (its cell runs again) or its cell was deleted (the front end says which, by cell id).
+        carrier_gone = _SCRIPT_CELL is not None and _SCRIPT_CELL[0] is not None and (
+            (cell == _SCRIPT_CELL[0] and run != _SCRIPT_CELL[1]) or _SCRIPT_CELL[0] in deleted)
+        with_script = not _SCRIPT_SENT or carrier_gone
+        fragment = self.html(script=with_script)
+        if with_script:
+            _SCRIPT_SENT, _SCRIPT_CELL = True, (cell, run)
+        self._displayed = (run, self._version)
         self._attach_page()
         return fragment
 
@@ -789,10 +800,10 @@ _PUSH_JS = r"""(function(){ var v = (window.kr5viewers || {})["__ID__"]; if (!v)
 
 
 def reset_page():
-    """Put the viewer script into the page again with the next view shown (e.g. after its
-    cell output was cleared)."""
-    global _SCRIPT_SENT
-    _SCRIPT_SENT = False
+    """Put the viewer script into the page again with the next view shown (e.g. after the
+    output that carried it was cleared)."""
+    global _SCRIPT_SENT, _SCRIPT_CELL
+    _SCRIPT_SENT, _SCRIPT_CELL = False, None
 
 
 class _Channel:
@@ -1156,6 +1167,19 @@ def simulate(moves, start_deg=HOME_DEG, view=None, name="kr5", dt_s=0.02, displa
     if display and _in_kernel():
         view.show()
     return view, motion
+
+
+def _cell_of_request():
+    """(cell id, ids of cells deleted since) of the cell being run, as JupyterLab and other
+    front ends send them with each execute request; (None, []) when unknown."""
+    try:
+        from IPython import get_ipython
+
+        ip = get_ipython()
+        meta = ip.kernel.get_parent().get("metadata", {}) if ip is not None and hasattr(ip, "kernel") else {}
+        return meta.get("cellId"), list(meta.get("deletedCells") or [])
+    except Exception:          # an older kernel without get_parent: behave as if unknown
+        return None, []
 
 
 def _execution_count():

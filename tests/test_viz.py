@@ -543,3 +543,22 @@ def test_delete_removes_a_robot_and_its_commands():
     with pytest.raises(KeyError, match="no robot named 'other'"):
         view.set_axes(HOME, name="other")
     assert transform_of(view, "/kr5/wrist") is not None       # the first robot stays
+
+
+def test_the_script_goes_again_when_the_cell_that_carried_it_runs_again_or_is_deleted(monkeypatch):
+    marker = "(function(define, module, exports){"
+    request = {"cell": "c1", "deleted": [], "run": 1}
+    monkeypatch.setattr(viz, "_cell_of_request", lambda: (request["cell"], request["deleted"]))
+    monkeypatch.setattr(viz, "_execution_count", lambda: request["run"])
+    viz.reset_page()
+    assert marker in viz.View().robot()._repr_html_()                  # cell c1, first view
+    assert marker not in viz.View().robot()._repr_html_()              # a second view in c1
+    request.update(cell="c2", run=2)
+    assert marker not in viz.View().robot()._repr_html_()              # another cell
+    request.update(cell="c1", run=3)
+    assert marker in viz.View().robot()._repr_html_()                  # c1 again: its output is replaced
+    request.update(cell="c4", run=4, deleted=["c1"])
+    assert marker in viz.View().robot()._repr_html_()                  # c1 deleted
+    request.update(cell="c5", run=5, deleted=[])
+    assert marker not in viz.View().robot()._repr_html_()
+    viz.reset_page()
