@@ -561,7 +561,7 @@ class View:
 
     def _fragment(self, with_script, height_css):
         cmds = self._commands_js()
-        head = f"<script>{viewer_script()}</script>\n" if with_script else ""
+        head = f"<script>{viewer_script()}</script>\n<script>{_PENDING_JS}</script>\n" if with_script else ""
         return (f'<div class="kr5-view" style="position:relative;width:100%;height:{height_css};'
                 f'overflow:hidden;border:1px solid #ccd">'
                 f'<div id="{self.id}" style="width:100%;height:100%"></div></div>\n' + head
@@ -751,11 +751,17 @@ _BOOT_JS = r"""(function(){
   var pane = document.getElementById(id);
   if (!pane || pane.getAttribute("data-kr5") === "on") { return; }
   if (!window.MeshCat) {
-    pane.innerHTML = '<p style="font:14px sans-serif;padding:1em">The 3D viewer script is not on ' +
-      'this page (its cell output was cleared). Run <code>view.show()</code> again after ' +
-      '<code>kr5lib.viz.reset_page()</code>, or save it with <code>view.save("view.html")</code>.</p>';
+    // The viewer script may come with an output further down the page (a cell run earlier
+    // than this one): wait for it, and say what to do if it never comes.
+    (window.kr5pending = window.kr5pending || []).push(boot);
+    pane.innerHTML = '<p style="font:14px sans-serif;padding:1em">Waiting for the 3D viewer script. ' +
+      'If this stays, the output that carried it was cleared: run <code>kr5lib.viz.reset_page()</code> ' +
+      'and show the view again, or save it with <code>view.save("view.html")</code>.</p>';
     return;
   }
+  boot();
+  function boot() {
+  pane.innerHTML = "";
   pane.setAttribute("data-kr5", "on");
   var decode = function(s) { var b = atob(s), a = new Uint8Array(b.length);
     for (var i = 0; i < b.length; i++) { a[i] = b.charCodeAt(i); } return a; };
@@ -792,7 +798,11 @@ _BOOT_JS = r"""(function(){
   viewer.set_3d_pane_size();
   window.kr5viewers = window.kr5viewers || {};
   window.kr5viewers[id] = {viewer: viewer, decode: decode};
+  }
 })();"""
+
+# After the viewer script: start the views above it on the page that were waiting for it.
+_PENDING_JS = "(window.kr5pending || []).splice(0).forEach(function(boot) { boot(); });"
 
 _PUSH_JS = r"""(function(){ var v = (window.kr5viewers || {})["__ID__"]; if (!v) { return; }
   var cmds = __CMDS__; for (var i = 0; i < cmds.length; i++) { v.viewer.handle_command_bytearray(v.decode(cmds[i])); }

@@ -283,19 +283,23 @@ def page(tmp_path_factory):
         "pushed": viz.View(height=PANE).robot(HOME),
         "animated": viz.View(height=PANE).robot(HOME).animate([0, 1], [HOME, [40, -80, 100, 0, 30, 0]]),
     }
-    fragments = [v._repr_html_() for v in views.values()]
+    fragments = [v._repr_html_() for v in views.values()]       # "home" carries the script
+    # On the page the "pushed" view comes first, above the output that carries the script
+    # (its cell was run later): it has to wait for the script and start when it arrives.
+    order = ["pushed", "home", "empty", "violation", "animated"]
+    by_name = dict(zip(views, fragments))
     moved = viz.View().robot([80, -90, 90, 0, 0, 0])
     push = viz._PUSH_JS.replace("__ID__", views["pushed"].id).replace(
         "__CMDS__", json.dumps([base64.b64encode(p).decode() for k, p in moved._cmds.items()
                                 if k[0] == "t" and k[1].startswith("/kr5/")]))
     html = ("<!DOCTYPE html><html><body style='margin:0'>"
-            + "".join(f"<div style='height:{PANE}px'>{f}</div>" for f in fragments)
+            + "".join(f"<div style='height:{PANE}px'>{by_name[n]}</div>" for n in order)
             + f"<script>{push}</script></body></html>")
     path = out / "page.html"
     path.write_text(html, encoding="utf-8")
     png = browser.screenshot(path, out / "page.png", width=PAGE_W, height=PANE * len(views))
     crops = {}
-    for k, name in enumerate(views):
+    for k, name in enumerate(order):
         crops[name] = out / f"{name}.png"
         Image.open(png).crop((0, k * PANE + 2, PAGE_W, (k + 1) * PANE - 2)).save(crops[name])
     return crops, fragments
