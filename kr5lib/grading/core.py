@@ -33,6 +33,7 @@ import json
 import os
 import re
 import signal
+import sysconfig
 import threading
 import traceback
 from dataclasses import asdict, dataclass
@@ -223,20 +224,34 @@ def tasks_of(chapter: str) -> list[Task]:
     return [t for t in _TASKS.values() if t.chapter == chapter]
 
 
+def _library_dirs() -> tuple[str, ...]:
+    paths = sysconfig.get_paths()
+    dirs = {_PACKAGE_DIR} | {os.path.realpath(paths[k]) for k in ("stdlib", "platstdlib", "purelib", "platlib")
+                             if paths.get(k)}
+    return tuple(sorted(dirs))
+
+
+def _student_frames(exc: BaseException) -> list:
+    """The frames of exc's traceback in the student's own code: not kr5lib, numpy or Python itself."""
+    libs = _library_dirs()
+    return [f for f in traceback.extract_tb(exc.__traceback__)
+            if not os.path.realpath(f.filename).startswith(libs)]
+
+
 def _where_student_failed(exc: BaseException) -> str:
     """The innermost frame of the student's own code in exc's traceback, as ' (line N of ...)'."""
-    frames = [f for f in traceback.extract_tb(exc.__traceback__)
-              if not os.path.abspath(f.filename).startswith(_PACKAGE_DIR)]
+    frames = _student_frames(exc)
     if not frames:
         return ""
     f = frames[-1]
-    place = "your cell" if f.filename.startswith("<") or "ipykernel" in f.filename else os.path.basename(f.filename)
-    return f" (line {f.lineno} of {place}: {(f.line or '').strip()})"
+    cell = f.filename.startswith("<") or "ipykernel" in f.filename or "/tmp" in f.filename
+    place = "your cell" if cell else os.path.basename(f.filename)
+    code = (f.line or "").strip()
+    return f" (line {f.lineno} of {place}" + (f": {code})" if code else ")")
 
 
 def _student_code_involved(exc: BaseException) -> bool:
-    return any(not os.path.abspath(f.filename).startswith(_PACKAGE_DIR)
-               for f in traceback.extract_tb(exc.__traceback__))
+    return bool(_student_frames(exc))
 
 
 def _shorten(text: str, limit: int = 600) -> str:
