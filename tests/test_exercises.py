@@ -162,11 +162,13 @@ def nbval_run():
     shutil.rmtree(tmp, ignore_errors=True)
 
 
+@pytest.mark.notebooks
 def test_solutions_and_exercises_run_to_the_end_under_nbval(nbval_run):
     rc, out, _ = nbval_run
     assert rc == 0, out[-4000:]
 
 
+@pytest.mark.notebooks
 @pytest.mark.parametrize("path", SOLUTIONS, ids=lambda p: p.name)
 def test_every_solution_scores_full_marks(path, nbval_run):
     recorded = nbval_run[2].get("solutions", {})
@@ -174,6 +176,7 @@ def test_every_solution_scores_full_marks(path, nbval_run):
     assert score == maximum > 0, "\n".join(r.line() for r in rows if not r.passed)
 
 
+@pytest.mark.notebooks
 @pytest.mark.parametrize("path", SOLUTIONS, ids=lambda p: p.name)
 def test_every_shipped_exercise_scores_zero(path, nbval_run):
     recorded = nbval_run[2].get("exercises", {})
@@ -222,6 +225,7 @@ def wrong_answer_notebook(path: Path, out: Path) -> None:
     nbformat.write(nb, out)
 
 
+@pytest.mark.notebooks
 def test_a_solution_with_deliberately_wrong_answers_loses_every_task(tmp_path):
     handed_in = tmp_path / "handed_in"
     handed_in.mkdir()
