@@ -149,7 +149,9 @@ def branches(p, x6, z6, near1=0.0, near4=0.0, out=None):
         sb = np.where(on_axis, np.sin(near1), yw / safe)
     else:
         base, cb, sb = np.arctan2(yw, xw), xw / rho, yw / rho
-    t1 = np.stack([base, base - np.copysign(np.pi, base)])                           # (2 s, N)
+    t1 = np.empty((2,) + base.shape)                                                 # (2 s, N)
+    t1[0] = base
+    np.subtract(base, np.copysign(np.pi, base), out=t1[1])
     c1, s1, r = cb * _PM, sb * _PM, rho * _PM                                       # (2 s, N)
 
     # elbow: the 2R arm of eq. 4.3-4.4 from the shoulder joint to the wrist centre
@@ -158,7 +160,9 @@ def branches(p, x6, z6, near1=0.0, near4=0.0, out=None):
     c = (dd - ARM_L1 ** 2 - ARM_L2 ** 2) / (2 * ARM_L1 * ARM_L2)                     # cos q2
     reach = np.abs(c) <= 1.0 + _REACH_TOL
     # out of reach: NaN from here on, through every angle that depends on it
-    c = np.where(reach, np.clip(c, -1.0, 1.0), np.nan)
+    np.clip(c, -1.0, 1.0, out=c)
+    if not reach.all():
+        c[~reach] = np.nan
     g = np.arccos(c)                                                                 # (2 s, N)
     sg = np.sqrt(1.0 - c * c)                                                        # sin g
     q2 = g * _PM2                                                                    # (2 e, 2 s, N)
@@ -213,7 +217,7 @@ def branches(p, x6, z6, near1=0.0, near4=0.0, out=None):
         out = np.empty((6, 8) + xw.shape)
     th = out.view()
     th.shape = (6, 2, 2, 2) + xw.shape          # a view, never a copy (raises otherwise)
-    th[0] = np.where(reach, t1, np.nan)
+    np.add(t1, c - c, out=th[0])                # NaN where c is, out of reach
     th[1] = t2
     th[2] = t3
     th[3, 0], th[4, 0], th[5, 0] = t4, t5, t6

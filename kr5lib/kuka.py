@@ -358,35 +358,46 @@ def check_axes(axes_deg):
     return ax
 
 
-# A4 and A6 (+-350 deg) may take a value and its twin a turn away; the other axes span less
-# than a turn, so at most one of v - 360, v, v + 360 fits their range
-_SHIFTS = 360.0 * np.array([(i, j) for i in (0, -1, 1) for j in (0, -1, 1)])     # (9, 2)
-
-
 def _within_limits(rows):
     """Every representative of the rows ``(k, 6)`` (+-360 deg per axis) within the limits.
 
     Returns ``(m, 6)`` ordered by row, duplicates removed (branches coincide on a
-    singularity); values within rounding of a limit are put on it.
+    singularity); values within rounding of a limit are put on it, and values within
+    rounding of 0 (or of phi for A3) on 0 (phi), so that the turn and status bits come out
+    as intended. A1, A2, A3 and A5 span less than a turn, so at most one of v - 360, v,
+    v + 360 fits: that one is found for all rows at once; only A4 and A6 (+-350 deg) can
+    have a twin, and the few rows left are expanded in plain Python.
     """
     rows = np.asarray(rows, dtype=float).reshape(-1, 6)
-    lo, hi = LIMITS[:, 0] - _LIMIT_TOL, LIMITS[:, 1] + _LIMIT_TOL
-    narrow = rows + 360.0 * ((rows < lo).astype(float) - (rows > hi))
-    cand = np.repeat(narrow[:, None, :], 9, axis=1)                       # (k, 9, 6)
-    cand[:, :, 3] += _SHIFTS[:, 0]
-    cand[:, :, 5] += _SHIFTS[:, 1]
-    cand = cand.reshape(-1, 6)
-    cand = np.clip(cand[np.all((cand >= lo) & (cand <= hi), axis=1)], LIMITS[:, 0], LIMITS[:, 1])
-    # rounding leaves -1e-15 where the angle is 0 (or A3 a hair below phi): put such values
-    # on the boundary itself, so that the turn and status bits come out as intended
-    cand[np.abs(cand) < _SNAP] = 0.0
-    a3 = cand[:, 2]
+    rows = rows + 360.0 * ((rows < _LO_T).astype(float) - (rows > _HI_T))
+    rows = rows[((rows >= _LO_T) & (rows <= _HI_T)).all(axis=1)]
+    rows = np.minimum(np.maximum(rows, LIMITS[:, 0]), LIMITS[:, 1])
+    rows[np.abs(rows) < _SNAP] = 0.0
+    a3 = rows[:, 2]
     a3[np.abs(a3 - PHI_DEG) < _SNAP] = PHI_DEG
-    if len(cand) > 1:
-        keys = [tuple(r) for r in np.round(cand, 7).tolist()]
-        keep = [i for i, k in enumerate(keys) if k not in keys[:i]]
-        cand = cand[keep]
-    return cand
+    if len(rows) > 1:
+        # branches that coincide on a singularity; their twins coincide too
+        r7 = np.round(rows, 7)
+        same = (r7[:, None, :] == r7[None, :, :]).all(axis=-1)
+        rows = rows[~(same & _UPPER[:len(rows), :len(rows)]).any(axis=0)]
+    (lo4, hi4), (lo6, hi6) = LIMITS[3].tolist(), LIMITS[5].tolist()
+    out = [(r[0], r[1], r[2], a4, r[4], a6)
+           for r in rows.tolist() for a4 in _twins(r[3], lo4, hi4) for a6 in _twins(r[5], lo6, hi6)]
+    return np.array(out, dtype=float).reshape(-1, 6)
+
+
+def _twins(v, lo, hi):
+    """v and the angles a turn away from it that lie within [lo, hi] (v itself does)."""
+    out = [v]
+    if v - 360.0 >= lo - _LIMIT_TOL:
+        out.insert(0, max(v - 360.0, lo))
+    if v + 360.0 <= hi + _LIMIT_TOL:
+        out.append(min(v + 360.0, hi))
+    return out
+
+
+_LO_T, _HI_T = LIMITS[:, 0] - _LIMIT_TOL, LIMITS[:, 1] + _LIMIT_TOL
+_UPPER = np.triu(np.ones((8, 8), bool), 1)
 
 
 def closest(solutions, current):
