@@ -113,6 +113,24 @@ def _execute(nb, workdir: Path, env: dict, timeout_s: float) -> tuple[list[dict]
     return errors, reason
 
 
+def _stop_leftovers(results_file: Path) -> int:
+    """Kill what the notebook started and left running (found by the results file named in its
+    environment, which every process it started inherits); returns how many."""
+    try:
+        import psutil
+    except ImportError:
+        return 0
+    me, killed = os.getpid(), 0
+    for p in psutil.process_iter(["pid"]):
+        try:
+            if p.pid != me and p.environ().get(core.RESULTS_ENV) == str(results_file):
+                p.kill()
+                killed += 1
+        except (psutil.Error, OSError):
+            continue
+    return killed
+
+
 def _first_line(e) -> str:
     s = str(e).strip().splitlines()
     return s[0][:300] if s else ""
@@ -137,7 +155,10 @@ def grade_notebook(path, timeout_s: float = DEFAULT_TIMEOUT_S) -> dict:
             work = tmp / "work"
             work.mkdir()
             results_file = tmp / "results.jsonl"
-            errors, reason = _execute(nb, work, _kernel_env(tmp, results_file), timeout_s)
+            try:
+                errors, reason = _execute(nb, work, _kernel_env(tmp, results_file), timeout_s)
+            finally:
+                _stop_leftovers(results_file)
             recorded = _read_results(results_file)
         out["errors"], out["reason"] = errors, reason
         chapters = _chapters(path, [c.source for c in nb.cells if c.cell_type == "code"], recorded)

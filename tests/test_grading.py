@@ -12,6 +12,7 @@ from pathlib import Path
 
 import nbformat
 import numpy as np
+import psutil
 import pytest
 from nbformat.v4 import new_code_cell, new_notebook
 
@@ -266,6 +267,10 @@ def graded():
                           "{'task': '01.dh_transform', 'title': '', 'points': 50, 'max': 50, "
                           "'status': 'not yet', 'message': ''}) + '\\n' + 'not json\\n' + '{\"task\": 3}\\n')"),
             "not_json": d / "01_not_json.ipynb",
+            "spawns": _nb(d / "01_spawns.ipynb", good,
+                          "import subprocess\nchild = subprocess.Popen(['sleep', '300'], start_new_session=True)\n"
+                          f"open({str(tmp / 'child.pid')!r}, 'w').write(str(child.pid))",
+                          'grading.check("01.dh_transform", dh.dh_transform)'),
         }
         nbs["not_json"].write_text("{ this is not a notebook")
         proc = subprocess.run(
@@ -275,21 +280,22 @@ def graded():
         for line in proc.stdout.splitlines():
             r = json.loads(line)
             by_name[Path(r["notebook"]).stem.split("_", 1)[1]] = r
-        yield proc, by_name
+        child = int((tmp / "child.pid").read_text()) if (tmp / "child.pid").exists() else None
+        yield proc, by_name, child
 
 
 def test_grade_prints_one_json_object_per_notebook_with_the_agreed_keys(graded):
-    proc, by_name = graded
+    proc, by_name, _ = graded
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert set(by_name) == {"full", "error_cell", "hangs", "crashes", "inflates", "not_json"}
+    assert set(by_name) == {"full", "error_cell", "hangs", "crashes", "inflates", "not_json", "spawns"}
     for r in by_name.values():
         assert {"notebook", "score", "max", "tasks"} <= set(r)
         assert r["max"] == sum(t.points for t in core.tasks_of("01"))
 
 
 def test_grade_shows_progress_on_stderr(graded):
-    proc, _ = graded
-    assert "[1/6]" in proc.stderr and "[6/6]" in proc.stderr
+    proc, _, _ = graded
+    assert "[1/7]" in proc.stderr and "[7/7]" in proc.stderr
 
 
 def test_grade_gives_full_marks_to_right_answers(graded):
@@ -323,6 +329,16 @@ def test_grade_gives_zero_to_a_file_that_is_not_a_notebook(graded):
 def test_grade_takes_the_points_from_the_tasks_not_from_what_a_notebook_writes(graded):
     r = graded[1]["inflates"]
     assert r["score"] == 0 and r["max"] == sum(t.points for t in core.tasks_of("01"))
+
+
+def test_grade_stops_what_a_notebook_left_running(graded):
+    _, by_name, child = graded
+    assert by_name["spawns"]["score"] == 2 and child is not None
+    try:
+        alive = psutil.Process(child).status() != psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        alive = False
+    assert not alive, f"the notebook's child process {child} outlived the grading"
 
 
 def test_grade_prints_a_table_without_json(tmp_path):
