@@ -25,7 +25,7 @@ def _inside(n, seed):
 
 
 def _same_rows(call, got, expected, atol):
-    """got and expected (k, m) hold the same rows in some order (angles modulo 2 pi)."""
+    """got and expected (2,) or (2, m) hold the same entries or rows, in either order (angles modulo 2 pi)."""
     try:
         g = np.asarray(got, dtype=float)
     except (TypeError, ValueError):
@@ -43,9 +43,12 @@ def _same_rows(call, got, expected, atol):
 def _check_elbow_angles(answer):
     for x, y, l1, l2 in _inside(2, 301):
         expected = ik.two_r(x, y, l1, l2)[:, 1]
-        _same_rows(f"elbow_angles(x={x:g}, y={y:g}, l1={l1:g}, l2={l2:g})",
-                   np.ravel(answer(x, y, l1, l2))[:, None] if np.size(answer(x, y, l1, l2)) == 2 else answer(x, y, l1, l2),
-                   expected[:, None], 1e-7)
+        got = answer(x, y, l1, l2)
+        try:
+            got = np.asarray(got, dtype=float).reshape(2)         # two angles, as a list, tuple or array
+        except (TypeError, ValueError):
+            pass                                                  # _same_rows says what is wrong
+        _same_rows(f"elbow_angles(x={x:g}, y={y:g}, l1={l1:g}, l2={l2:g})", got, expected, 1e-7)
 
 
 @task("03.two_r_ik", points=2, title="both solutions (theta1, theta2) of the 2R arm, eq. 4.3-4.4")
