@@ -90,39 +90,79 @@ _DISPLAY = re.compile(r"\$\$(.+?)\$\$", re.S)
 _INLINE = re.compile(r"(?<![\\$])\$([^$\n]+?)\$(?!\$)")
 
 
-def render_math(tex: str, display: bool = False) -> str | None:
-    """LaTeX as an inline SVG image (matplotlib's mathtext), or None where mathtext cannot.
+_MATRIX = re.compile(r"(?:\\left\s*([\[(])\s*)?\\begin\{([pb]?matrix)\}(.*?)\\end\{\2\}(?:\s*\\right\s*[\])])?", re.S)
 
-    Display math keeps its equation number: ``\\tag{4.3}`` becomes "(4.3)" on the right.
 
-    >>> render_math(r"\\theta_2 = \\pm\\cos^{-1} c").startswith('<img class="kr5-math"')
-    True
-    >>> render_math(r"\\begin{pmatrix} a \\\\ b \\end{pmatrix}") is None
-    True
-    """
+def _svg(tex: str, size: float, alt: str) -> str | None:
+    """One piece of LaTeX as an <img> of its SVG drawn by mathtext, or None where it cannot."""
     import base64
     import io
 
     from matplotlib import mathtext
     from matplotlib.font_manager import FontProperties
 
-    tag = re.search(r"\\tag\{([^}]*)\}", tex)
-    body = re.sub(r"\\tag\{[^}]*\}", "", tex).strip()
+    body = tex.strip()
     for pattern, repl in _TEX_SUBS:
         body = re.sub(pattern, repl, body)
     if not body or "\\begin" in body or "\\\\" in body:
         return None
     buf = io.BytesIO()
     try:
-        mathtext.math_to_image(f"${body}$", buf, format="svg", prop=FontProperties(size=14 if display else 11.5))
+        mathtext.math_to_image(f"${body}$", buf, format="svg", prop=FontProperties(size=size))
     except Exception:
         return None
-    img = (f'<img class="kr5-math" alt="{html.escape(tex.strip())}" style="vertical-align:middle" '
-           f'src="data:image/svg+xml;base64,{base64.b64encode(buf.getvalue()).decode()}">')
+    return (f'<img class="kr5-math" alt="{html.escape(alt)}" style="vertical-align:middle" '
+            f'src="data:image/svg+xml;base64,{base64.b64encode(buf.getvalue()).decode()}">')
+
+
+def _matrix_html(m, size: float) -> str | None:
+    """A matrix environment as an HTML table of mathtext cells between brackets."""
+    bracket = m.group(1) or ("(" if m.group(2) == "pmatrix" else "[")
+    rows = [r.split("&") for r in re.split(r"\\\\", m.group(3)) if r.strip()]
+    cells = []
+    for row in rows:
+        imgs = [_svg(c, size, c.strip()) if c.strip() else "" for c in row]
+        if any(i is None for i in imgs):
+            return None
+        cells.append("".join(f'<td style="padding:1px 6px;text-align:center;border:none">{i}</td>' for i in imgs))
+    radius = "10px" if bracket == "(" else "0"
+    return ('<table style="display:inline-table;vertical-align:middle;border-collapse:separate;margin:0 3px;'
+            f'border-left:1.5px solid #222;border-right:1.5px solid #222;border-radius:{radius}">'
+            + "".join(f"<tr>{c}</tr>" for c in cells) + "</table>")
+
+
+def render_math(tex: str, display: bool = False) -> str | None:
+    """LaTeX as inline SVG images (matplotlib's mathtext), or None where mathtext cannot.
+
+    Display math may hold matrices (pmatrix, bmatrix, sympy's \\left[\\begin{matrix}): they become
+    tables of images; its equation number ``\\tag{4.3}`` becomes "(4.3)" on the right.
+
+    >>> render_math(r"\\theta_2 = \\pm\\cos^{-1} c").startswith('<img class="kr5-math"')
+    True
+    >>> "<table" in render_math(r"R = \\begin{pmatrix} a & b \\\\ c & d \\end{pmatrix}", display=True)
+    True
+    >>> render_math(r"\\begin{cases} a \\end{cases}") is None
+    True
+    """
+    tag = re.search(r"\\tag\{([^}]*)\}", tex)
+    body = re.sub(r"\\tag\{[^}]*\}", "", tex).strip()
+    size = 14 if display else 11.5
+    pieces, pos = [], 0
+    for m in (_MATRIX.finditer(body) if display else ()):
+        before = body[pos:m.start()].strip()
+        if before:
+            pieces.append(_svg(before, size, before))
+        pieces.append(_matrix_html(m, size))
+        pos = m.end()
+    rest = body[pos:].strip()
+    if rest or not pieces:
+        pieces.append(_svg(rest, size, tex.strip()))
+    if any(p is None for p in pieces):
+        return None
     if not display:
-        return img
-    number = f'<span style="position:absolute;right:0">({html.escape(tag.group(1))})</span>' if tag else ""
-    return f'<div style="position:relative;text-align:center;margin:.6em 0">{img}{number}</div>'
+        return pieces[0]
+    number = f'<span style="position:absolute;right:0;top:40%">({html.escape(tag.group(1))})</span>' if tag else ""
+    return ('<div style="position:relative;text-align:center;margin:.6em 0">' + "".join(pieces) + number + "</div>")
 
 
 def _math_to_images(markdown: str) -> str:
