@@ -5,8 +5,9 @@ kernel and exported to ``OUTDIR/NN_name.html``; ``OUTDIR/index.html`` lists the 
 Plots are embedded as images and 3D views (kr5lib.viz) carry their scene and the viewer
 script inside the page, so the whole folder works from the disk, with no kernel, server or
 network: the export's usual CDN links (require.js, MathJax, the widget manager) are replaced
-by a local stub. Equations are drawn as images by matplotlib's mathtext where it can (matrices
-stay as their LaTeX source), and widgets (sliders) do not show: they need a kernel.
+by a local stub. Equations are drawn as SVG images by matplotlib's mathtext (matrices as tables
+of such images; what mathtext cannot draw stays as its LaTeX source), and widgets (sliders) do
+not show: they need a kernel.
 
 A notebook that raises keeps its page, with the error in it, and is flagged in the index;
 the command then exits with status 1 so that a build script notices.
@@ -167,7 +168,7 @@ def render_math(tex: str, display: bool = False) -> str | None:
 
 def _math_to_images(markdown: str) -> str:
     """Markdown with its $$...$$ and $...$ turned into images (code spans left alone); what
-    mathtext cannot draw (matrices) stays as its LaTeX source in a code box."""
+    mathtext cannot draw stays as its LaTeX source in a code box."""
     def display(m):
         out = render_math(m.group(1), display=True)
         return "\n\n" + (out or f'<pre class="kr5-tex">{html.escape(m.group(0))}</pre>') + "\n\n"
