@@ -102,7 +102,7 @@ def _svg(tex: str, size: float, alt: str) -> str | None:
     from matplotlib import mathtext
     from matplotlib.font_manager import FontProperties
 
-    body = tex.strip()
+    body = " ".join(tex.split())                  # mathtext reads one line
     for pattern, repl in _TEX_SUBS:
         body = re.sub(pattern, repl, body)
     if not body or "\\begin" in body or "\\\\" in body:
