@@ -96,21 +96,25 @@ def generate(solutions_dir, exercises_dir, check: bool = False) -> list[str]:
     src, dst = Path(solutions_dir), Path(exercises_dir)
     if not src.is_dir():
         raise ExerciseError(f"{src}: no such folder of solution notebooks")
-    changed = []
-    wanted = set()
+    # Every exercise is made in memory first: a bad solution stops the run before anything is written.
+    texts = {}
     for path in sorted(src.glob("*.ipynb")):
         try:
             nb = nbformat.read(path, as_version=4)
         except Exception as e:
             raise ExerciseError(f"{path}: not a readable notebook ({type(e).__name__}: {e})") from None
-        text = _text(make_exercise(nb, str(path)))
-        target = dst / path.name
-        wanted.add(target.name)
+        texts[path.name] = _text(make_exercise(nb, str(path)))
+    changed = []
+    wanted = set(texts)
+    for name, text in texts.items():
+        target = dst / name
         if not target.exists() or target.read_text(encoding="utf-8") != text:
             changed.append(str(target))
             if not check:
                 dst.mkdir(parents=True, exist_ok=True)
-                target.write_text(text, encoding="utf-8")
+                tmp = target.with_name(f".{name}.tmp")
+                tmp.write_text(text, encoding="utf-8")
+                tmp.replace(target)
     if dst.is_dir():
         for stale in sorted(dst.glob("*.ipynb")):
             if stale.name not in wanted:

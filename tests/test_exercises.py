@@ -93,6 +93,20 @@ def test_the_generator_drops_outputs_and_removes_stale_exercises(tmp_path):
     assert exercises.generate(src, dst, check=True) == []
 
 
+def test_a_bad_solution_stops_the_generator_before_it_writes_anything(tmp_path):
+    src, dst = tmp_path / "solutions", tmp_path / "exercises"
+    src.mkdir()
+    good = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("x = 1")])
+    bad = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("def f():\n    ### BEGIN SOLUTION\n    return 1")])
+    nbformat.write(good, src / "01_good.ipynb")
+    nbformat.write(bad, src / "02_bad.ipynb")
+    with pytest.raises(exercises.ExerciseError, match=r"02_bad.ipynb, cell 1, line 2"):
+        exercises.generate(src, dst)
+    assert not dst.exists() or not list(dst.iterdir())
+    proc = subprocess.run([sys.executable, "-m", "kr5lib.exercises", str(src), str(dst)], capture_output=True, text=True)
+    assert proc.returncode == 2 and "02_bad.ipynb, cell 1, line 2" in proc.stderr
+
+
 def test_the_command_line_check_fails_when_an_exercise_is_out_of_date(tmp_path):
     src = tmp_path / "solutions"
     src.mkdir()
