@@ -239,15 +239,16 @@ def _index(rows: list[dict]) -> str:
     for r in rows:
         flag = (f' <span style="color:#b00">(errors: {html.escape("; ".join(r["errors"]))})</span>'
                 if r["errors"] else "")
+        counts = ", ".join(f"{n} {what}{'' if n == 1 else 's'}" for n, what in ((r["views"], "3D view"), (r["plots"], "plot")))
         items.append(f'<li><a href="{r["page"]}">{html.escape(r["title"] or r["page"])}</a> '
-                     f'<small>({r["views"]} 3D views, {r["plots"]} plots, ran in {r["seconds"]:.1f} s)</small>{flag}</li>')
+                     f'<small>({counts}, ran in {r["seconds"]:.1f} s)</small>{flag}</li>')
     return ("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>KR 5 arc: off-line programming</title>"
             "<style>body{font:16px/1.5 sans-serif;max-width:48em;margin:2em auto;padding:0 1em}"
             "li{margin:.4em 0}</style></head><body>\n"
             "<h1>Off-line programming of the KUKA KR 5 arc</h1>\n"
             "<p>The executed course. Plots and 3D views work without a kernel (drag a view to turn it); "
             "open the notebooks in JupyterLab (<code>make lab</code>) to change and run them.</p>\n"
-            "<ol start=\"0\">\n" + "\n".join(items) + "\n</ol>\n</body></html>\n")
+            "<ul style=\"list-style:none;padding:0\">\n" + "\n".join(items) + "\n</ul>\n</body></html>\n")
 
 
 def build_site(outdir, notebooks=None, timeout_s: float = DEFAULT_TIMEOUT_S, log=print) -> list[dict]:
