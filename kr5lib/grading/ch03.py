@@ -9,7 +9,7 @@ Expected values from :func:`kr5lib.ik.two_r`. Both elbow branches may come in ei
 import numpy as np
 
 from kr5lib import ik
-from kr5lib.grading.core import Mismatch, expect_close, show, task
+from kr5lib.grading.core import Mismatch, show, task
 
 _L = [(1.0, 0.6), (0.5, 0.5), (0.6, 1.0)]
 

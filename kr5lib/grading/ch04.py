@@ -9,7 +9,7 @@ Expected values from :mod:`kr5lib.kuka` and :mod:`kr5lib.ik`.
 import numpy as np
 
 from kr5lib import ik, kuka
-from kr5lib.grading.core import Mismatch, expect_close, show, task
+from kr5lib.grading.core import Mismatch, expect_close, task
 
 
 def _poses(n, seed):
