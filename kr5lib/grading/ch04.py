@@ -62,12 +62,16 @@ def _check_status_turn(answer):
 @task("04.closest", points=1, title="the solution closest to the current axes")
 def _check_closest(answer):
     rng = np.random.default_rng(404)
+    checked = 0
     for pose in _poses(3, 405):
         sols = kuka.inverse(pose)
         if len(sols) < 2:
             continue
+        checked += 1
         current = rng.uniform(-60, 60, 6).round(1)
         expected = kuka.closest(sols, current)
         got = answer(sols.copy(), current.copy())
         expect_close(f"closest(solutions, current={current.tolist()}) for the {len(sols)} solutions of pose {pose}",
                      got, expected, atol=1e-9)
+    if checked < 3:       # the cases must test something, whatever kuka.inverse returns
+        raise RuntimeError(f"04.closest: only {checked} of its poses have two or more solutions")
