@@ -187,10 +187,10 @@ def _views(page):
 
 
 def _robot_pixels(img):
+    """(pixels of a strong colour, distinct colours): the robot is coloured, floor and sky are grey."""
     a = np.asarray(img).astype(int)
-    r, g, b = a[..., 0], a[..., 1], a[..., 2]
-    orange = (r > 170) & (g > 50) & (g < 170) & (b < 90)        # the robot's default colour
-    return int(orange.sum()), len(np.unique(a.reshape(-1, 3), axis=0))
+    saturated = (a.max(axis=-1) - a.min(axis=-1)) > 80
+    return int(saturated.sum()), len(np.unique(a.reshape(-1, 3), axis=0))
 
 
 @pytest.mark.parametrize("name", PAGES)
@@ -208,5 +208,5 @@ def test_every_3d_view_renders_the_robot_without_a_kernel(site, browser, name, t
         img.save(tmp_path / f"{name}_view{k}.png")
         robot, colours = _robot_pixels(img)
         assert colours > 50, f"{name}: view {k} is blank ({colours} colours); see {tmp_path}"
-        assert robot > 300, f"{name}: view {k} shows no robot ({robot} orange pixels); see {tmp_path}"
+        assert robot > 2000, f"{name}: view {k} shows no robot ({robot} coloured pixels); see {tmp_path}"
     assert browser.problems() == [], f"{name}: {browser.problems()}"
