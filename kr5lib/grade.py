@@ -11,7 +11,7 @@ zero with the reason.
 The output is a table per notebook, or with ``--json`` one JSON object per line with the keys
 ``notebook``, ``score``, ``max``, ``tasks`` (task, title, points, max, status, message),
 ``errors`` (cells that raised), ``reason`` (why it scored zero, or null) and ``seconds``.
-Progress goes to stderr.
+Progress goes to stderr. ``--save-executed DIR`` keeps the executed notebooks, outputs and all.
 
 >>> r = grade_notebook("no/such/05_missing.ipynb")
 >>> r["score"], r["reason"][:20]
@@ -136,8 +136,11 @@ def _first_line(e) -> str:
     return s[0][:300] if s else ""
 
 
-def grade_notebook(path, timeout_s: float = DEFAULT_TIMEOUT_S) -> dict:
-    """Execute and grade one notebook; returns the JSON-ready dict described in the module doc."""
+def grade_notebook(path, timeout_s: float = DEFAULT_TIMEOUT_S, save_executed=None) -> dict:
+    """Execute and grade one notebook; returns the JSON-ready dict described in the module doc.
+
+    With ``save_executed`` (a folder), the executed notebook, outputs and all, is written there
+    under its own name, for reading what the student's cells printed."""
     import nbformat
 
     path = Path(path)
@@ -160,6 +163,10 @@ def grade_notebook(path, timeout_s: float = DEFAULT_TIMEOUT_S) -> dict:
             finally:
                 _stop_leftovers(results_file)
             recorded = _read_results(results_file)
+        if save_executed is not None:
+            Path(save_executed).mkdir(parents=True, exist_ok=True)
+            nbformat.write(nb, Path(save_executed) / path.name)
+            out["executed"] = str(Path(save_executed) / path.name)
         out["errors"], out["reason"] = errors, reason
         chapters = _chapters(path, [c.source for c in nb.cells if c.cell_type == "code"], recorded)
     else:
@@ -194,6 +201,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m kr5lib.grade", description=__doc__.split("\n")[0])
     p.add_argument("notebooks", nargs="+", help="the notebooks to grade")
     p.add_argument("--json", action="store_true", help="one JSON object per notebook and line, instead of tables")
+    p.add_argument("--save-executed", metavar="DIR",
+                   help="also write each executed notebook (with its outputs) into DIR")
     p.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S, metavar="S",
                    help=f"seconds one notebook may take in all (default {DEFAULT_TIMEOUT_S:g})")
     args = p.parse_args(argv)
@@ -201,7 +210,7 @@ def main(argv=None) -> int:
     for i, nb in enumerate(args.notebooks, 1):
         print(f"[{i}/{n}] {nb} ...", file=sys.stderr, flush=True)
         try:
-            r = grade_notebook(nb, timeout_s=args.timeout)
+            r = grade_notebook(nb, timeout_s=args.timeout, save_executed=args.save_executed)
         except Exception as e:      # the grader goes on with the next notebook, whatever happened
             r = {"notebook": nb, "score": 0, "max": 0, "tasks": [], "errors": [], "seconds": 0.0,
                  "reason": f"the grader failed on it: {type(e).__name__}: {_first_line(e)}"}

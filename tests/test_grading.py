@@ -344,10 +344,12 @@ def test_grade_stops_what_a_notebook_left_running(graded):
 def test_grade_prints_a_table_without_json(tmp_path):
     nb = _nb(tmp_path / "02_partial.ipynb", "from kr5lib import grading, kuka",
              'grading.check("02.kuka_to_dh", lambda a: __import__("numpy").degrees(kuka.axes_to_dh(a)))')
-    proc = subprocess.run([sys.executable, "-m", "kr5lib.grade", str(nb)], capture_output=True, text=True,
-                          timeout=120, env=notebook_env(tmp_path / "state"), cwd=tmp_path)
+    proc = subprocess.run([sys.executable, "-m", "kr5lib.grade", str(nb), "--save-executed", str(tmp_path / "ran")],
+                          capture_output=True, text=True, timeout=120, env=notebook_env(tmp_path / "state"), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     out = proc.stdout
     total = sum(t.points for t in core.tasks_of("02"))
     assert f"02_partial.ipynb: 1 / {total} points" in out
     assert "02.kuka_to_dh" in out and "02.flange_position" in out and "not checked" in out
+    ran = nbformat.read(tmp_path / "ran" / "02_partial.ipynb", as_version=4)
+    assert "passed" in "".join(o.get("text", "") for o in ran.cells[1].outputs)
