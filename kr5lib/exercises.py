@@ -125,7 +125,7 @@ def generate(solutions_dir, exercises_dir, check: bool = False) -> list[str]:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m kr5lib.exercises", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m kr5lib.exercises", description=__doc__.split("\n")[0].replace("``", ""))
     p.add_argument("solutions", help="folder of solution notebooks (the source)")
     p.add_argument("exercises", help="folder to write the exercise notebooks into")
     p.add_argument("--check", action="store_true", help="write nothing; exit 1 if any exercise is out of date")

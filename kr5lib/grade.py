@@ -198,7 +198,7 @@ def format_report(r: dict) -> str:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m kr5lib.grade", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m kr5lib.grade", description=__doc__.split("\n")[0].replace("``", ""))
     p.add_argument("notebooks", nargs="+", help="the notebooks to grade")
     p.add_argument("--json", action="store_true", help="one JSON object per notebook and line, instead of tables")
     p.add_argument("--save-executed", metavar="DIR",

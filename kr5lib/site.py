@@ -286,7 +286,7 @@ def build_site(outdir, notebooks=None, timeout_s: float = DEFAULT_TIMEOUT_S, log
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m kr5lib.site", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m kr5lib.site", description=__doc__.split("\n")[0].replace("``", ""))
     p.add_argument("outdir", help="folder to write the site into (e.g. site/, which git ignores)")
     p.add_argument("--notebooks", nargs="+", metavar="NB", help="only these notebooks (default: notebooks/*.ipynb)")
     p.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S, metavar="S",
