@@ -297,8 +297,8 @@ def status_turn(axes_deg):
     S bit 0: 1 in the overhead area, where the wrist centre has negative x in the A1 frame;
     bit 1: 1 when A3 >= phi = atan(120/620) = 10.954 deg (the stretched elbow);
     bit 2: 1 when -180 <= A5 < 0 deg (0 when 0 <= A5 < 180).
-    T bit n: 1 when axis A(n+1) < 0 deg. Returns plain ints for one set of axes, int arrays
-    for a batch.
+    T bit n: 1 when axis A(n+1) < 0 deg. Angles within 1e-9 deg of a boundary count as on it.
+    Returns plain ints for one set of axes, int arrays for a batch.
 
     >>> status_turn([0, -90, 90, 0, -30, -10])
     (6, 50)
@@ -307,10 +307,12 @@ def status_turn(axes_deg):
     th = axes_to_dh(ax)
     psi = th[..., 1] - th[..., 2]
     r = _A1 + _A2 * np.cos(th[..., 1]) + _A3 * np.cos(psi) + _B4 * np.sin(psi)
+    # an angle within 1e-9 deg of a boundary counts as on it: rounding turns a taught 0 into
+    # -1e-13 after a few transforms, and that must not flip a bit
     s = ((r < 0).astype(int)
-         + 2 * (ax[..., 2] >= PHI_DEG).astype(int)
-         + 4 * (np.mod(ax[..., 4], 360.0) >= 180.0).astype(int))
-    t = ((ax < 0).astype(int) << np.arange(6)).sum(axis=-1)
+         + 2 * (ax[..., 2] >= PHI_DEG - _SNAP).astype(int)
+         + 4 * (np.mod(ax[..., 4] + _SNAP, 360.0) >= 180.0).astype(int))
+    t = ((ax < -_SNAP).astype(int) << np.arange(6)).sum(axis=-1)
     if ax.ndim == 1:
         return int(s), int(t)
     return s, t

@@ -363,3 +363,9 @@ def test_zero_axes_come_back_as_zero_so_the_turn_bits_hold():
         one = kuka.inverse(kuka.forward(axes), s, t)
         assert np.array_equal(one[0] == 0.0, np.asarray(axes) == 0.0)
         assert kuka.status_turn(one[0]) == (s, t)
+
+
+def test_rounding_noise_does_not_flip_a_bit():
+    assert kuka.status_turn([0.0, -90.0, 90.0, -1e-13, 0.0, -1e-13]) == (2, 2)
+    assert kuka.status_turn([0.0, -90.0, kuka.PHI_DEG - 1e-12, 0.0, -1e-13, 0.0]) == (2, 2)
+    assert kuka.status_turn([0.0, -90.0, 90.0, -1e-6, -1e-6, 0.0]) == (6, 26)
