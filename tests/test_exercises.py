@@ -10,7 +10,6 @@ they execute to the end, and the results it records give the scores.
 """
 import ast
 import json
-import os
 import re
 import shutil
 import subprocess
@@ -23,21 +22,13 @@ import pytest
 
 from kr5lib import exercises
 from kr5lib.grading import core
+from nbenv import notebook_env
 
 ROOT = Path(__file__).resolve().parents[1]
 SOLUTIONS = sorted((ROOT / "solutions").glob("*.ipynb"))
 CHECK_CELL = re.compile(r'^grading\.check\("(\d\d\.[A-Za-z_][A-Za-z0-9_]*)", ([A-Za-z_][A-Za-z0-9_]*)\)$')
 
 
-def notebook_env(tmp: Path) -> dict:
-    env = dict(os.environ, MPLBACKEND="Agg", KR5_FAST="1", PYDEVD_DISABLE_FILE_VALIDATION="1")
-    for var, sub in (("JUPYTER_CONFIG_DIR", "jupyter/config"), ("JUPYTER_DATA_DIR", "jupyter/data"),
-                     ("JUPYTER_RUNTIME_DIR", "jupyter/runtime"), ("IPYTHONDIR", "ipython"),
-                     ("MPLCONFIGDIR", "matplotlib")):
-        env[var] = str(tmp / sub)
-        Path(env[var]).mkdir(parents=True, exist_ok=True)
-    env.pop(core.RESULTS_ENV, None)
-    return env
 
 
 def chapter(path: Path) -> str:

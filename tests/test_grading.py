@@ -18,20 +18,11 @@ from nbformat.v4 import new_code_cell, new_notebook
 
 from kr5lib import dh, ik, kuka
 from kr5lib.grading import core
+from nbenv import notebook_env
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def notebook_env(tmp: Path) -> dict:
-    """The environment the notebook runs get: Jupyter and matplotlib state kept in ``tmp``."""
-    env = dict(os.environ, MPLBACKEND="Agg", KR5_FAST="1", PYDEVD_DISABLE_FILE_VALIDATION="1")
-    for var, sub in (("JUPYTER_CONFIG_DIR", "jupyter/config"), ("JUPYTER_DATA_DIR", "jupyter/data"),
-                     ("JUPYTER_RUNTIME_DIR", "jupyter/runtime"), ("IPYTHONDIR", "ipython"),
-                     ("MPLCONFIGDIR", "matplotlib")):
-        env[var] = str(tmp / sub)
-        Path(env[var]).mkdir(parents=True, exist_ok=True)
-    env.pop(core.RESULTS_ENV, None)
-    return env
 
 
 @pytest.fixture(autouse=True)

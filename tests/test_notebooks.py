@@ -5,7 +5,6 @@ notebooks carry assertions where a result matters, so "lax" still fails on a wro
 KR5_FAST=1 shortens the few long loops. The solution and exercise notebooks are executed
 under nbval by tests/test_exercises.py.
 """
-import os
 import subprocess
 import sys
 import tempfile
@@ -16,6 +15,7 @@ from pathlib import Path
 import nbformat
 import psutil
 import pytest
+from nbenv import notebook_env
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOK_DIRS = ("notebooks", "solutions", "exercises")
@@ -23,15 +23,6 @@ ALL_NOTEBOOKS = sorted(p for d in NOTEBOOK_DIRS for p in (ROOT / d).glob("*.ipyn
 MARK = "KR5_TEST_RUN"
 
 
-def notebook_env(tmp: Path) -> dict:
-    env = dict(os.environ, MPLBACKEND="Agg", KR5_FAST="1", PYDEVD_DISABLE_FILE_VALIDATION="1")
-    for var, sub in (("JUPYTER_CONFIG_DIR", "jupyter/config"), ("JUPYTER_DATA_DIR", "jupyter/data"),
-                     ("JUPYTER_RUNTIME_DIR", "jupyter/runtime"), ("IPYTHONDIR", "ipython"),
-                     ("MPLCONFIGDIR", "matplotlib")):
-        env[var] = str(tmp / sub)
-        Path(env[var]).mkdir(parents=True, exist_ok=True)
-    env.pop("KR5_GRADE_RESULTS", None)
-    return env
 
 
 def processes_marked(mark: str) -> list:

@@ -1,0 +1,17 @@
+"""The environment in which the tests run notebooks: Jupyter, IPython and matplotlib state in a temp folder."""
+import os
+from pathlib import Path
+
+from kr5lib.grading.core import RESULTS_ENV
+
+
+def notebook_env(tmp: Path) -> dict:
+    """os.environ plus Agg plots, the short test mode (KR5_FAST) and every config dir inside ``tmp``."""
+    env = dict(os.environ, MPLBACKEND="Agg", KR5_FAST="1", PYDEVD_DISABLE_FILE_VALIDATION="1")
+    for var, sub in (("JUPYTER_CONFIG_DIR", "jupyter/config"), ("JUPYTER_DATA_DIR", "jupyter/data"),
+                     ("JUPYTER_RUNTIME_DIR", "jupyter/runtime"), ("IPYTHONDIR", "ipython"),
+                     ("MPLCONFIGDIR", "matplotlib")):
+        env[var] = str(Path(tmp) / sub)
+        Path(env[var]).mkdir(parents=True, exist_ok=True)
+    env.pop(RESULTS_ENV, None)        # a notebook run by a test writes into no outer results file
+    return env
