@@ -1,0 +1,193 @@
+"""A virtual teach pendant: jog, record, generate KRL, replay (chapter 09, seed chapter 5).
+
+On the real robot a program is taught with the pendant: jog the axes (or the flange in X, Y, Z,
+A, B, C), record points, and let the controller move between them. :class:`Pendant` is that
+logic without any buttons, so that it can be tested line by line; :class:`PendantPanel` puts
+ipywidgets buttons on it, every button calling one method of the pendant.
+
+>>> pen = Pendant(view=False)
+>>> pen.jog_axis(0, 30.0), pen.jog_axis(1, 200.0)
+(True, False)
+>>> pen.message
+'A2 would be 110.0 deg, outside its range -180 .. +65 deg'
+"""
+import tempfile
+
+import numpy as np
+
+from . import kuka
+from .krl.emit import write_program
+from .krl.program import Program, ProgramError
+from .krl.replay import replay
+
+__all__ = ["Pendant", "PendantPanel"]
+
+
+class Pendant:
+    """The pendant's state and actions: the current axes, the recorded points, the last message.
+
+    ``jog_axis(i, delta)`` turns one axis, refusing to leave the range of Table 4.1;
+    ``jog_pose(j, delta)`` moves the flange along X, Y, Z (mm) or changes A, B, C (deg), keeping
+    the status S of the current axes and taking the solution closest to where the robot is,
+    and refuses a jog that would make an axis jump (a singularity on the way);
+    ``record(kind, speed)`` stores the axes as a PTP (speed in %) or LIN (m/s) point;
+    ``program()`` builds the KRL program: HOME, the points in order, back to HOME.
+    Each action returns True when it was done; ``message`` says why one was refused.
+    """
+    AXES, POSE = kuka.AXES, ("X", "Y", "Z", "A", "B", "C")
+    MAX_JUMP_DEG = 20.0                       # a Cartesian jog that turns an axis more than this is refused
+
+    def __init__(self, start_deg=kuka.HOME, name="PENDANT", view=True):
+        self.axes = np.array(start_deg, dtype=float)
+        self.name, self.points, self.message = name, [], ""
+        self.view = None
+        if view:
+            from . import viz               # the 3D view; the logic alone needs no meshcat
+            self.view = viz.View(height=380).robot(self.axes)
+
+    def _go(self, new):
+        # rounded to 1e-9 deg so that the display reads 0, not -1e-13
+        self.axes, self.message = np.round(np.asarray(new, dtype=float), 9) + 0.0, ""
+        if self.view is not None:
+            self.view.set_axes(self.axes)
+        return True
+
+    def _refuse(self, why):
+        self.message = why
+        return False
+
+    def jog_axis(self, i, delta_deg):
+        new = self.axes.copy()
+        new[i] += delta_deg
+        bad = kuka.limit_violations(new)
+        if bad:
+            _, v, lo, hi = bad[0]
+            return self._refuse(f"{self.AXES[i]} would be {v:.1f} deg, outside its range {lo:+.0f} .. {hi:+.0f} deg")
+        return self._go(new)
+
+    def jog_pose(self, j, delta):
+        pose = kuka.forward(self.axes)
+        pose[j] += delta
+        status = kuka.status_turn(self.axes)[0]
+        try:
+            sols = kuka.inverse(pose)
+        except kuka.KinematicsError as e:
+            return self._refuse(f"{self.POSE[j]} {delta:+g}: {e}")
+        same = sols[np.atleast_1d(kuka.status_turn(sols)[0]) == status] if len(sols) else sols
+        if len(same) == 0:
+            return self._refuse(f"{self.POSE[j]} {delta:+g}: no solution on the branch S {kuka.format_status(status)} within the axis limits")
+        new = kuka.closest(same, self.axes)
+        jump = np.abs(new - self.axes)
+        if jump.max() > self.MAX_JUMP_DEG:
+            k = int(jump.argmax())
+            return self._refuse(f"{self.POSE[j]} {delta:+g}: {self.AXES[k]} would jump by {jump[k]:.0f} deg (a singularity); jog the axes instead")
+        return self._go(new)
+
+    def record(self, kind="PTP", speed=50.0):
+        self.points.append((kind, self.axes.copy(), float(speed)))
+        return len(self.points)
+
+    def program(self):
+        p = Program(self.name).home(kuka.HOME)
+        for kind, q, speed in self.points:
+            if kind == "PTP":
+                p.ptp(q, vel_pct=speed)
+            else:
+                s, t = kuka.status_turn(q)
+                p.lin(kuka.forward(q), s, t, vel_m_s=speed)
+        return p.go_home()
+
+
+class PendantPanel:
+    """Buttons for the six axes (or X, Y, Z, A, B, C), a step size, recording and the program.
+
+    Every button calls one method (``jog``, ``record``, ``clear_points``, ``generate``,
+    ``replay``), which can also be called from code; ``widget()`` lays them out. The KRL goes
+    to a temporary folder that is removed with the kernel.
+    """
+
+    def __init__(self, pendant):
+        import ipywidgets as widgets
+
+        self._w = widgets
+        self.p = pendant
+        self.mode = widgets.ToggleButtons(options=["axes", "XYZABC"], description="jog")
+        self.step = widgets.Dropdown(options=[0.5, 1.0, 5.0, 10.0, 50.0], value=10.0, description="step")
+        self.minus = [widgets.Button(description="-", layout=widgets.Layout(width="3em")) for _ in range(6)]
+        self.plus = [widgets.Button(description="+", layout=widgets.Layout(width="3em")) for _ in range(6)]
+        self.values = [widgets.Label() for _ in range(6)]
+        self.kind = widgets.Dropdown(options=["PTP", "LIN"], value="PTP", description="record as")
+        self.speed = widgets.FloatText(value=50.0, description="% or m/s")
+        self.rec = widgets.Button(description="record point", button_style="info")
+        self.clear = widgets.Button(description="clear points")
+        self.gen = widgets.Button(description="generate KRL", button_style="success")
+        self.play = widgets.Button(description="replay", button_style="warning")
+        self.status = widgets.HTML()
+        self.krl = widgets.Output(layout=widgets.Layout(max_height="300px", overflow="auto"))
+        for i in range(6):
+            self.minus[i].on_click(lambda _b, i=i: self.jog(i, -1))
+            self.plus[i].on_click(lambda _b, i=i: self.jog(i, +1))
+        self.mode.observe(lambda _c: self.refresh(), names="value")
+        self.rec.on_click(lambda _b: self.record())
+        self.clear.on_click(lambda _b: self.clear_points())
+        self.gen.on_click(lambda _b: self.generate())
+        self.play.on_click(lambda _b: self.replay())
+        self._folder = tempfile.TemporaryDirectory(prefix="kr5-pendant-")   # removed with the kernel
+        self.outdir = self._folder.name
+        self.src = self.log = None
+        self.refresh()
+
+    def jog(self, i, sign):
+        delta = sign * self.step.value
+        ok = self.p.jog_axis(i, delta) if self.mode.value == "axes" else self.p.jog_pose(i, delta)
+        self.refresh()
+        return ok
+
+    def record(self):
+        speed = self.speed.value if self.kind.value == "PTP" else min(self.speed.value, 2.0)
+        self.p.record(self.kind.value, speed)
+        self.refresh()
+
+    def clear_points(self):
+        self.p.points.clear()
+        self.refresh()
+
+    def generate(self):
+        try:
+            self.src, dat = write_program(self.p.program(), self.outdir)
+        except ProgramError as e:
+            self.p.message = f"cannot generate: {e}"
+            self.src = None
+        self.refresh()
+        with self.krl:
+            self.krl.clear_output()
+            if self.src:
+                print(open(self.src).read())
+        return self.src
+
+    def replay(self):
+        if self.generate() is None:
+            return None
+        self.log = replay(self.src)
+        self.p.message = f"replayed {self.log}"
+        if self.p.view is not None:
+            self.p.view.animate(self.log.t, self.log.axes)
+        self.refresh()
+        return self.log
+
+    def refresh(self):
+        names = self.p.AXES if self.mode.value == "axes" else self.p.POSE
+        values = self.p.axes if self.mode.value == "axes" else kuka.forward(self.p.axes)
+        for lab, n, v in zip(self.values, names, values):
+            lab.value = f"{n} = {v:9.2f}"
+        s, t = kuka.status_turn(self.p.axes)
+        pts = "".join(f"<li>{k} {q.round(1).tolist()} at {sp:g}</li>" for k, q, sp in self.p.points)
+        self.status.value = (f"<b>S</b> {kuka.format_status(s)} <b>T</b> {kuka.format_turn(t)} "
+                             f"&nbsp; <span style='color:#b00'>{self.p.message}</span><ol>{pts}</ol>")
+
+    def widget(self):
+        widgets = self._w
+        rows = [widgets.HBox([self.minus[i], self.plus[i], self.values[i]]) for i in range(6)]
+        return widgets.VBox([widgets.HBox([self.mode, self.step]), *rows,
+                             widgets.HBox([self.kind, self.speed, self.rec, self.clear]),
+                             widgets.HBox([self.gen, self.play]), self.status, self.krl])
