@@ -96,8 +96,9 @@ class DevTools:
                 if time.monotonic() > deadline:
                     raise
                 time.sleep(0.2)
-        self.ws = websocket.create_connection(page["webSocketDebuggerUrl"], timeout=timeout)
+        self.ws = websocket.create_connection(page["webSocketDebuggerUrl"], timeout=timeout, suppress_origin=True)
         self.n = 0
+        self.events = []        # what the page sent between replies (enabled domains' events)
 
     def call(self, method, **params):
         self.n += 1
@@ -108,6 +109,7 @@ class DevTools:
                 if "error" in msg:
                     raise RuntimeError(f"{method}: {msg['error']}")
                 return msg.get("result", {})
+            self.events.append(msg)
 
     def eval(self, expression, await_promise=True):
         r = self.call("Runtime.evaluate", expression=expression, awaitPromise=await_promise, returnByValue=True)

@@ -16,12 +16,14 @@ import subprocess
 import sys
 import tempfile
 import time
-import urllib.request
 from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
+
+import browser as browser_helpers  # tests/browser.py (the fixture below is named browser)
+from nbenv import notebook_env
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
@@ -32,15 +34,6 @@ PAGES = ["00_introduction", "04_inverse_kinematics_6r"]
 
 pytestmark = pytest.mark.browser
 
-
-def notebook_env(tmp: Path) -> dict:
-    env = dict(os.environ, PYDEVD_DISABLE_FILE_VALIDATION="1")
-    for var, sub in (("JUPYTER_CONFIG_DIR", "jupyter/config"), ("JUPYTER_DATA_DIR", "jupyter/data"),
-                     ("JUPYTER_RUNTIME_DIR", "jupyter/runtime"), ("IPYTHONDIR", "ipython"),
-                     ("MPLCONFIGDIR", "matplotlib")):
-        env[var] = str(tmp / sub)
-        Path(env[var]).mkdir(parents=True, exist_ok=True)
-    return env
 
 
 @pytest.fixture(scope="module")
@@ -58,8 +51,6 @@ class Page:
     """One headless Chromium with one page, driven through the DevTools protocol."""
 
     def __init__(self, width=1100, height=900):
-        import websocket
-
         self.profile = tempfile.mkdtemp(prefix="kr5-chromium-")
         self.proc = subprocess.Popen(
             [CHROMIUM, *FLAGS, f"--user-data-dir={self.profile}", f"--window-size={width},{height}",
@@ -74,30 +65,16 @@ class Page:
                 raise RuntimeError("chromium did not open its DevTools port")
             time.sleep(0.1)
         port = int(port_file.read_text().split()[0])
-        targets = json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=10))
-        page = next(t for t in targets if t["type"] == "page")
-        self.ws = websocket.create_connection(page["webSocketDebuggerUrl"], timeout=60, suppress_origin=True)
-        self.next_id = 0
-        self.events = []
+        self.devtools = browser_helpers.DevTools(port, timeout=60)
+        self.events = self.devtools.events
         for domain in ("Page", "Runtime", "Network", "Log"):
             self.call(f"{domain}.enable")
 
     def call(self, method, **params):
-        self.next_id += 1
-        self.ws.send(json.dumps({"id": self.next_id, "method": method, "params": params}))
-        while True:
-            msg = json.loads(self.ws.recv())
-            if msg.get("id") == self.next_id:
-                if "error" in msg:
-                    raise RuntimeError(f"{method}: {msg['error']}")
-                return msg.get("result", {})
-            self.events.append(msg)
+        return self.devtools.call(method, **params)
 
     def evaluate(self, js):
-        r = self.call("Runtime.evaluate", expression=js, returnByValue=True, awaitPromise=True)
-        if "exceptionDetails" in r:
-            raise RuntimeError(f"{js[:80]}: {r['exceptionDetails']}")
-        return r["result"].get("value")
+        return self.devtools.eval(js)
 
     def open(self, url, settle_s=2.0):
         self.call("Page.navigate", url=url)
@@ -130,7 +107,7 @@ class Page:
 
     def close(self):
         try:
-            self.ws.close()
+            self.devtools.ws.close()
         except Exception:
             pass
         if self.proc.poll() is None:
