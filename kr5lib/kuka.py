@@ -61,11 +61,6 @@ class AxisLimitError(KinematicsError):
     """An axis angle outside its range of Table 4.1."""
 
 
-def _wrap180(deg):
-    """Angles in degrees into (-180, 180]."""
-    return 180.0 - np.mod(180.0 - deg, 360.0)
-
-
 def axes_to_dh(axes_deg):
     """Controller axis angles (deg) to the DH joint angles of ``KR5_ARC`` (rad), Table 4.2."""
     return np.radians((np.asarray(axes_deg, dtype=float) - _OFFSET) * _SIGN)
@@ -213,7 +208,9 @@ def forward(axes_deg):
     array([1515.,    0.,  520.])
     """
     axes_deg = np.asarray(axes_deg, dtype=float)
-    flat = axes_deg.reshape(-1, 6) if axes_deg.shape[-1:] == (6,) else _rows(axes_deg, 6)
+    if axes_deg.shape[-1:] != (6,):
+        raise ValueError(f"expected 6 values in the last dimension, got shape {axes_deg.shape}")
+    flat = axes_deg.reshape(-1, 6)
     out = np.empty((6, flat.shape[0]))
     for sl in _blocks(flat.shape[0]):
         (x, y, z), pos = _flange(flat[sl])
