@@ -23,12 +23,14 @@ array([[ 90., -90.],
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .dh import KR5_ARC, dh_transform
 
 __all__ = [
-    "KinematicsError", "Unreachable", "two_r", "wrist_centre", "kr5_arc", "branches",
+    "KinematicsError", "Unreachable", "two_r", "wrist_centre", "kr5_arc", "branches", "branches_one",
     "arm_angles", "arm_rotation", "wrist_angles", "one_branch",
     "ARM_L1", "ARM_L2", "ELBOW_OFFSET", "B6",
 ]
@@ -382,4 +384,88 @@ def branches(p, x6, z6, near1=0.0, near4=0.0, out=None):
     np.subtract(t4, np.copysign(np.pi, t4), out=th[3, 1])
     np.negative(t5, out=th[4, 1])
     np.subtract(t6, np.copysign(np.pi, t6), out=th[5, 1])
+    return out
+
+
+_np_atan2, _np_arccos, _np_sin, _np_cos = np.arctan2, np.arccos, np.sin, np.cos
+_CD, _SD = float(np.cos(ELBOW_OFFSET)), float(np.sin(ELBOW_OFFSET))
+_L1SQ, _L2SQ, _K2 = ARM_L1 ** 2, ARM_L2 ** 2, 2 * ARM_L1 * ARM_L2
+_PI = float(np.pi)
+
+
+def branches_one(p, x6, z6, near1=0.0, near4=0.0):
+    """:func:`branches` for one pose in plain floats: the eight branches as 8 lists of 6 angles (rad).
+
+    ``p``, ``x6``, ``z6`` are 3 floats each. Every step is the one of :func:`branches`, in the
+    same order, and the transcendental functions are numpy's (whose SIMD loops round otherwise
+    than the C library's ``math.atan2``), called on a few values at once: the result is equal
+    to :func:`branches` bit for bit (tests/test_kinematics.py holds the two equal over random
+    poses), for a fraction of numpy's cost per call on one pose.
+    """
+    xw, yw, zw = (p[0] - B6 * z6[0], p[1] - B6 * z6[1], p[2] - B6 * z6[2])        # eq. 4.8
+    rho = math.sqrt(xw * xw + yw * yw)
+    if rho <= _SINGULAR:
+        near1 = float(near1)
+        base, cb, sb = near1, float(_np_cos(near1)), float(_np_sin(near1))
+    else:
+        base, cb, sb = float(_np_atan2(yw, xw)), xw / rho, yw / rho
+    nan = math.nan
+    arm = []                                    # per shoulder: c1, s1, dr, dz, dd, c
+    for sign in (1.0, -1.0):                    # shoulder: eq. 4.9, or theta1 + pi
+        c1, s1, r = cb * sign, sb * sign, rho * sign
+        dr, dz = r - _A1, zw - _B1
+        dd = dr * dr + dz * dz
+        c = (dd - _L1SQ - _L2SQ) / _K2                                             # eq. 4.3
+        c = min(max(c, -1.0), 1.0) if abs(c) <= 1.0 + _REACH_TOL else nan
+        arm.append((c1, s1, dr, dz, dd, c))
+    g2 = _np_arccos([arm[0][5], arm[1][5]]).tolist()
+    ys, xs, ms = [], [], []
+    for (c1, s1, dr, dz, dd, c), g in zip(arm, g2):
+        sg = math.sqrt(1.0 - c * c)
+        ka, kb = ARM_L1 + ARM_L2 * c, ARM_L2 * sg
+        inv = 1.0 / math.sqrt(dd * (ka * ka + kb * kb))
+        u, v, w_, x_ = dr * ka * inv, dz * kb * inv, dz * ka * inv, dr * kb * inv
+        for pm in (1.0, -1.0):                  # elbow: the +- of eq. 4.3
+            cq1 = u + v * pm
+            sq1 = w_ - x_ * pm
+            sq2 = sg * pm
+            c12 = cq1 * c - sq1 * sq2
+            s12 = sq1 * c + cq1 * sq2
+            cp = c12 * _SD - s12 * _CD
+            sp = c12 * _CD + s12 * _SD
+            # M = R_3^6 = (R_0^3)^T R, eq. 4.10: its first column from x6, its last from z6
+            p_ = c1 * x6[0] + s1 * x6[1]
+            m00, m10, m20 = cp * p_ + sp * x6[2], s1 * x6[0] - c1 * x6[1], sp * p_ - cp * x6[2]
+            p_ = c1 * z6[0] + s1 * z6[1]
+            m02, m12, m22 = cp * p_ + sp * z6[2], s1 * z6[0] - c1 * z6[1], sp * p_ - cp * z6[2]
+            s5 = math.sqrt(m02 * m02 + m12 * m12)
+            if s5 <= _SINGULAR:
+                t4 = float(near4)
+                c4, s4 = float(_np_cos(t4)), float(_np_sin(t4))
+                ys += [sq1, s5, 0.0]
+                xs += [cq1, m22, 1.0]
+            else:
+                c4, s4 = -m02 / s5, -m12 / s5
+                t4 = None
+                ys += [sq1, s5, -m12]
+                xs += [cq1, m22, -m02]
+            ys.append(-s4 * m00 + c4 * m10)
+            xs.append(m22 * (c4 * m00 + s4 * m10) + s5 * m20)
+            ms.append((g * pm, t4))
+    # theta2 (eq. 4.4), theta5, theta4 (eq. 4.11) and theta6 of the four arm branches in one call
+    at = _np_atan2(ys, xs).tolist()
+    out = [None] * 8
+    for k in range(4):                          # k = 2 shoulder + elbow, as the loops above ran
+        s, e = divmod(k, 2)
+        q2, t4 = ms[k]
+        t2, t5, t4a, t6 = at[4 * k:4 * k + 4]
+        if t4 is None:
+            t4 = t4a
+        c = arm[s][5]
+        t1 = base if s == 0 else base - math.copysign(_PI, base)
+        th1 = t1 + (c - c)
+        t3 = ELBOW_OFFSET - q2 - np.pi / 2
+        b = s + 2 * e                           # the branch index is S: shoulder + 2 elbow + 4 wrist
+        out[b] = [th1, t2, t3, t4, t5, t6]
+        out[b + 4] = [th1, t2, t3, t4 - math.copysign(_PI, t4), -t5, t6 - math.copysign(_PI, t6)]
     return out

@@ -181,12 +181,82 @@ def _frame_cached(frame):
     return pose_to_matrix(np.array(frame))
 
 
-def _inverse_frame(T):
-    """The inverse of a rigid transform (4, 4): [R^T, -R^T p]."""
-    out = np.eye(4)
-    out[:3, :3] = T[:3, :3].T
-    out[:3, 3] = -T[:3, :3].T @ T[:3, 3]
-    return out
+def _rotation(sa, ca, sb, cb, sc, cc):
+    """The nine entries of R = Rz(A) Ry(B) Rx(C) (eq. 4.7), row by row, from the sines and cosines.
+
+    Plain arithmetic, so it runs alike on floats (one pose) and on arrays (a batch).
+    """
+    return (ca * cb, ca * sb * sc - sa * cc, ca * sb * cc + sa * sc,
+            sa * cb, sa * sb * sc + ca * cc, sa * sb * cc - ca * sc,
+            -sb, cb * sc, cb * cc)
+
+
+def _compose(a, b):
+    """The rigid transform a b, each given as 12 entries: R row by row, then the position.
+
+    Written out term by term (no matmul, whose BLAS kernel may fuse products), so that one pose
+    in floats and a batch in arrays give the same numbers bit for bit.
+    """
+    a00, a01, a02, a10, a11, a12, a20, a21, a22, ax, ay, az = a
+    b00, b01, b02, b10, b11, b12, b20, b21, b22, bx, by, bz = b
+    return (a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21,
+            a00 * b02 + a01 * b12 + a02 * b22,
+            a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21,
+            a10 * b02 + a11 * b12 + a12 * b22,
+            a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21,
+            a20 * b02 + a21 * b12 + a22 * b22,
+            a00 * bx + a01 * by + a02 * bz + ax, a10 * bx + a11 * by + a12 * bz + ay,
+            a20 * bx + a21 * by + a22 * bz + az)
+
+
+def _invert(a):
+    """The inverse of a rigid transform given as 12 entries: R^T and -R^T p."""
+    a00, a01, a02, a10, a11, a12, a20, a21, a22, ax, ay, az = a
+    return (a00, a10, a20, a01, a11, a21, a02, a12, a22,
+            -(a00 * ax + a10 * ay + a20 * az), -(a01 * ax + a11 * ay + a21 * az),
+            -(a02 * ax + a12 * ay + a22 * az))
+
+
+def _entries(T):
+    """A ``(..., 4, 4)`` transform as its 12 entries (arrays over the leading dimensions)."""
+    return tuple(T[..., i, j] for i in range(3) for j in range(3)) + tuple(T[..., i, 3] for i in range(3))
+
+
+def _matrix(e, shape):
+    T = np.zeros(shape + (4, 4))
+    for k in range(9):
+        T[..., k // 3, k % 3] = e[k]
+    for i in range(3):
+        T[..., i, 3] = e[9 + i]
+    T[..., 3, 3] = 1.0
+    return T
+
+
+@functools.lru_cache(maxsize=64)
+def _frame_entries(frame, name):
+    """The 12 entries (floats) of a $TOOL or $BASE given as a tuple, and of its inverse."""
+    e = tuple(float(v) for v in _entries(frame_matrix(frame, name)))
+    return e, _invert(e)
+
+
+def _frame_pair(frame, name):
+    """(entries, inverse entries) of a $TOOL or $BASE, checked as :func:`frame_matrix` checks it."""
+    if frame is None:
+        return None
+    try:
+        return _frame_entries(tuple(frame), name)
+    except TypeError:                  # not six numbers in a row: frame_matrix says why
+        frame_matrix(frame, name)
+        raise
+
+
+def _tcp_to_flange_entries(e, tool, base):
+    """$BASE e $TOOL^-1 on 12 entries (floats or arrays); tool and base as :func:`_frame_pair` gives them."""
+    if tool is not None:
+        e = _compose(e, tool[1])
+    if base is not None:
+        e = _compose(base[0], e)
+    return e
 
 
 def flange_to_tcp(T_flange, tool=None, base=None):
@@ -194,18 +264,23 @@ def flange_to_tcp(T_flange, tool=None, base=None):
 
     ``T_flange`` ``(..., 4, 4)`` with mm; ``tool`` is $TOOL (the TCP in the flange frame) and
     ``base`` is $BASE (the base frame in $ROBROOT, the robot standing at the world's origin),
-    each X, Y, Z (mm), A, B, C (deg) or None for the flange and the world.
+    each X, Y, Z (mm), A, B, C (deg) or None for the flange and the world. This is the one
+    place where tool and base compose (seed 4.2.1, Fig. 4.8).
 
     >>> T = flange_to_tcp(forward_matrix(HOME), tool=[0, 0, 100, 0, 0, 0], base=[900, 0, 0, 0, 0, 0])
     >>> T[:3, 3].round(9) + 0.0
     array([  15.,    0., 1220.])
     """
     T = np.asarray(T_flange, dtype=float)
+    tool, base = _frame_pair(tool, "tool"), _frame_pair(base, "base")
+    if tool is None and base is None:
+        return T
+    e = _entries(T)
     if tool is not None:
-        T = T @ frame_matrix(tool, "tool")
+        e = _compose(e, tool[0])
     if base is not None:
-        T = _inverse_frame(frame_matrix(base, "base")) @ T
-    return T
+        e = _compose(base[1], e)
+    return _matrix(e, T.shape[:-2])
 
 
 def tcp_to_flange(T_tcp, tool=None, base=None):
@@ -214,11 +289,10 @@ def tcp_to_flange(T_tcp, tool=None, base=None):
     The inverse of :func:`flange_to_tcp`, with the same arguments.
     """
     T = np.asarray(T_tcp, dtype=float)
-    if tool is not None:
-        T = T @ _inverse_frame(frame_matrix(tool, "tool"))
-    if base is not None:
-        T = frame_matrix(base, "base") @ T
-    return T
+    tool, base = _frame_pair(tool, "tool"), _frame_pair(base, "base")
+    if tool is None and base is None:
+        return T
+    return _matrix(_tcp_to_flange_entries(_entries(T), tool, base), T.shape[:-2])
 
 
 _A1, _B1, _A2, _A3, _B4, _B6 = (KR5_ARC.a[0], KR5_ARC.b[0], KR5_ARC.a[1], KR5_ARC.a[2],
@@ -351,13 +425,12 @@ def inverse_batch(poses, near=None, tool=None, base=None):
     for paths and plots. ``near`` (axes ``(6,)`` or ``(N, 6)``) supplies A1 when the wrist
     centre is on the A1 axis and A4 when A5 = 0, where those are not defined by the pose.
     With ``tool`` and/or ``base`` (as in :func:`forward`) the poses are of the TCP in the base.
+    Each pose gives the same numbers, bit for bit, alone or in a batch of any size, and the
+    same as :func:`inverse` finds for it.
     """
     poses = np.asarray(poses, dtype=float)
-    if tool is not None or base is not None:
-        if poses.shape[-1:] != (6,):
-            raise ValueError(f"expected 6 values in the last dimension, got shape {poses.shape}")
-        poses = _flange_poses(poses, tool, base)
     rows = _rows(poses, 6)
+    tool, base = _frame_pair(tool, "tool"), _frame_pair(base, "base")
     n = rows.shape[1]
     if near is None:
         near_dh = None
@@ -368,18 +441,30 @@ def inverse_batch(poses, near=None, tool=None, base=None):
     # joint) view of it: the layout that keeps every step over contiguous rows
     th = np.empty((6, 8, n))
     for sl in _blocks(n):
-        _inverse_rows(rows[:, sl], None if near_dh is None else near_dh[:, sl], out=th[:, :, sl])
+        _inverse_rows(rows[:, sl], None if near_dh is None else near_dh[:, sl], tool, base, out=th[:, :, sl])
     return th.transpose(2, 1, 0).reshape(poses.shape[:-1] + (8, 6))
 
 
-def _inverse_rows(rows, near_dh, out=None):
-    """The branches of poses given as 6 rows of N values, as axes ``(6, 8, N)`` in ``out``."""
-    (sa, sb, sc), (ca, cb, cc) = sincos(np.radians(rows[3:6]))
-    # the flange's x (out of the flange) is z6 and its z is x6 (FLANGE_IN_6)
-    xf = np.stack([ca * cb, sa * cb, -sb])
-    zf = np.stack([ca * sb * cc + sa * sc, sa * sb * cc - ca * sc, cb * cc])
+_RAD = np.pi / 180.0
+
+
+def _inverse_rows(rows, near_dh, tool=None, base=None, out=None):
+    """The branches of poses given as 6 rows of N values, as axes ``(6, 8, N)`` in ``out``.
+
+    :func:`_inverse_one` is the same for one pose in floats; the two must stay step for step alike.
+    """
+    ang = rows[3:6] * _RAD
+    (sa, sb, sc), (ca, cb, cc) = np.sin(ang), np.cos(ang)
+    if tool is None and base is None:
+        p = rows[0:3]
+        # the flange's x (out of the flange) is z6 and its z is x6 (FLANGE_IN_6)
+        xf = np.stack([ca * cb, sa * cb, -sb])
+        zf = np.stack([ca * sb * cc + sa * sc, sa * sb * cc - ca * sc, cb * cc])
+    else:
+        e = _tcp_to_flange_entries(_rotation(sa, ca, sb, cb, sc, cc) + tuple(rows[0:3]), tool, base)
+        p, xf, zf = np.stack(e[9:12]), np.stack(e[0:9:3]), np.stack(e[2:9:3])
     near1, near4 = (0.0, 0.0) if near_dh is None else (near_dh[0], near_dh[3])
-    th = ik.branches(rows[0:3] * 0.001, zf, xf, near1, near4, out=out)  # (6, 8, N)
+    th = ik.branches(p * 0.001, zf, xf, near1, near4, out=out)  # (6, 8, N)
     th *= _DEG_SIGN
     th += _OFFSET[:, None, None]                # (+ 0.0 also turns -0.0 into 0.0)
     # A3 = phi - q2 may come out a turn high; the others are in [-180, 180] already
@@ -392,6 +477,33 @@ def _inverse_rows(rows, near_dh, out=None):
 
 
 _DEG_SIGN = (_SIGN * (180.0 / np.pi))[:, None, None]
+_DEG_SIGN_OFFSET = tuple(zip(_DEG_SIGN.ravel().tolist(), _OFFSET.tolist()))
+
+
+def _inverse_one(pose, near_dh, tool, base):
+    """:func:`_inverse_rows` for one pose of 6 floats: the 8 branches as 8 lists of 6 axes (deg)."""
+    x, y, z = pose[0], pose[1], pose[2]
+    a, b, c = pose[3] * _RAD, pose[4] * _RAD, pose[5] * _RAD
+    sa, sb, sc = float(_sin(a)), float(_sin(b)), float(_sin(c))
+    ca, cb, cc = float(_cos(a)), float(_cos(b)), float(_cos(c))
+    if tool is None and base is None:
+        p = (x, y, z)
+        xf = (ca * cb, sa * cb, -sb)
+        zf = (ca * sb * cc + sa * sc, sa * sb * cc - ca * sc, cb * cc)
+    else:
+        e = _tcp_to_flange_entries(_rotation(sa, ca, sb, cb, sc, cc) + (x, y, z), tool, base)
+        p, xf, zf = e[9:12], e[0:9:3], e[2:9:3]
+    near1, near4 = (0.0, 0.0) if near_dh is None else (near_dh[0], near_dh[3])
+    out = []
+    for branch in ik.branches_one((p[0] * 0.001, p[1] * 0.001, p[2] * 0.001), zf, xf, near1, near4):
+        row = [t * k + o for t, (k, o) in zip(branch, _DEG_SIGN_OFFSET)]
+        if row[2] > 180.0:
+            row[2] -= 360.0
+        out.append([v + 360.0 if v <= -180.0 else v for v in row])
+    return out
+
+
+_sin, _cos = np.sin, np.cos
 
 
 def status_turn(axes_deg):
@@ -407,6 +519,13 @@ def status_turn(axes_deg):
     (6, 50)
     """
     ax = np.asarray(axes_deg, dtype=float)
+    if ax.shape[-1:] == (6,) and (ax.ndim == 1 or (ax.ndim == 2 and 0 < len(ax) <= _FEW)):
+        # one set or a few: the same arithmetic in plain Python, where numpy's cost per call is most
+        st = _status_turn_list(ax.reshape(-1, 6).tolist())
+        if ax.ndim == 1:
+            return st[0]
+        s, t = zip(*st)
+        return np.array(s), np.array(t)
     th = axes_to_dh(ax)
     psi = th[..., 1] - th[..., 2]
     r = _A1 + _A2 * np.cos(th[..., 1]) + _A3 * np.cos(psi) + _B4 * np.sin(psi)
@@ -472,25 +591,35 @@ def _within_limits(rows):
     singularity); values within rounding of a limit are put on it, and values within
     rounding of 0 (or of phi for A3) on 0 (phi), so that the turn and status bits come out
     as intended. A1, A2, A3 and A5 span less than a turn, so at most one of v - 360, v,
-    v + 360 fits: that one is found for all rows at once; only A4 and A6 (+-350 deg) can
-    have a twin, and the few rows left are expanded in plain Python.
+    v + 360 fits; only A4 and A6 (+-350 deg) can have a twin. In plain Python: a call has at
+    most 8 rows, for which numpy's cost per call is most of the time.
     """
-    rows = np.asarray(rows, dtype=float).reshape(-1, 6)
-    rows = rows + 360.0 * ((rows < _LO_T).astype(float) - (rows > _HI_T))
-    rows = rows[((rows >= _LO_T) & (rows <= _HI_T)).all(axis=1)]
-    rows = np.minimum(np.maximum(rows, LIMITS[:, 0]), LIMITS[:, 1])
-    rows[np.abs(rows) < _SNAP] = 0.0
-    a3 = rows[:, 2]
-    a3[np.abs(a3 - PHI_DEG) < _SNAP] = PHI_DEG
-    if len(rows) > 1:
+    rows = np.asarray(rows, dtype=float).reshape(-1, 6).tolist()
+    return np.array(_within_limits_list(rows), dtype=float).reshape(-1, 6)
+
+
+def _within_limits_list(rows):
+    """:func:`_within_limits` on a list of rows of 6 floats, giving a list."""
+    kept = []
+    for row in rows:
+        r = []
+        for v, (lo_t, hi_t, lo, hi) in zip(row, _LIM):
+            v = v + 360.0 * ((1.0 if v < lo_t else 0.0) - (1.0 if v > hi_t else 0.0))
+            if not lo_t <= v <= hi_t:            # (NaN too)
+                break
+            v = min(max(v, lo), hi)
+            r.append(0.0 if abs(v) < _SNAP else v)
+        else:
+            if abs(r[2] - PHI_DEG) < _SNAP:
+                r[2] = PHI_DEG
+            kept.append(r)
+    if len(kept) > 1:
         # branches that coincide on a singularity; their twins coincide too
-        r7 = np.round(rows, 7)
-        same = (r7[:, None, :] == r7[None, :, :]).all(axis=-1)
-        rows = rows[~(same & _UPPER[:len(rows), :len(rows)]).any(axis=0)]
-    (lo4, hi4), (lo6, hi6) = LIMITS[3].tolist(), LIMITS[5].tolist()
-    out = [(r[0], r[1], r[2], a4, r[4], a6)
-           for r in rows.tolist() for a4 in _twins(r[3], lo4, hi4) for a6 in _twins(r[5], lo6, hi6)]
-    return np.array(out, dtype=float).reshape(-1, 6)
+        r7 = [tuple(r) for r in np.round(np.array(kept), 7).tolist()]
+        kept = [r for j, r in enumerate(kept) if r7[j] not in r7[:j]]
+    (lo4, hi4), (lo6, hi6) = _LIM[3][2:], _LIM[5][2:]
+    return [[r[0], r[1], r[2], a4, r[4], a6]
+            for r in kept for a4 in _twins(r[3], lo4, hi4) for a6 in _twins(r[5], lo6, hi6)]
 
 
 def _twins(v, lo, hi):
@@ -504,7 +633,23 @@ def _twins(v, lo, hi):
 
 
 _LO_T, _HI_T = LIMITS[:, 0] - _LIMIT_TOL, LIMITS[:, 1] + _LIMIT_TOL
-_UPPER = np.triu(np.ones((8, 8), bool), 1)
+_LIM = list(zip(_LO_T.tolist(), _HI_T.tolist(), LIMITS[:, 0].tolist(), LIMITS[:, 1].tolist()))
+_A2_OFF, _A3_OFF = float(_OFFSET[1]), float(_OFFSET[2])
+_FEW = 64        # rows up to which status_turn runs in plain Python
+
+
+def _status_turn_list(rows):
+    """:func:`status_turn` of rows of 6 floats, as a list of (S, T): the same arithmetic, in Python."""
+    out = []
+    for ax in rows:
+        t2 = (ax[1] - _A2_OFF) * -1.0 * _RAD
+        t3 = (ax[2] - _A3_OFF) * 1.0 * _RAD
+        psi = t2 - t3
+        r = _A1 + _A2 * float(_cos(t2)) + _A3 * float(_cos(psi)) + _B4 * float(_sin(psi))
+        s = (r < 0) + 2 * (ax[2] >= PHI_DEG - _SNAP) + 4 * ((ax[4] + _SNAP) % 360.0 >= 180.0)
+        t = sum(1 << i for i, v in enumerate(ax) if v < -_SNAP)
+        out.append((int(s), t))
+    return out
 
 
 def closest(solutions, current):
@@ -556,27 +701,36 @@ def inverse(pose, status=None, turn=None, near=None, tool=None, base=None, tol_d
     pose = np.asarray(pose, dtype=float).reshape(6)
     if not np.isfinite(pose).all():
         raise KinematicsError(f"the pose {pose.tolist()} has a value that is not a finite number")
-    if tool is not None or base is not None:
-        flange = _flange_poses(pose, tool, base)
-        try:
-            return inverse(flange, status, turn, near, tol_deg=tol_deg)
-        except KinematicsError as exc:
-            p = pose
-            raise type(exc)(f"TCP pose X {p[0]:.3f} Y {p[1]:.3f} Z {p[2]:.3f} A {p[3]:.3f} B {p[4]:.3f} "
-                            f"C {p[5]:.3f} in the base frame puts the flange at: {exc}") from None
-    near_dh = None if near is None else axes_to_dh(np.asarray(near, dtype=float).reshape(6, 1).T).T
-    branches = _inverse_rows(pose.reshape(6, 1), near_dh)[:, :, 0].T     # (8, 6)
-    exists = ~np.isnan(branches[:, 0])                                 # a branch is all NaN or none
-    if not exists.any():
-        pw = ik.wrist_centre(_as_dh_frame6(pose)) * 1000.0
-        raise Unreachable(
-            f"pose X {pose[0]:.3f} Y {pose[1]:.3f} Z {pose[2]:.3f} A {pose[3]:.3f} B {pose[4]:.3f} "
-            f"C {pose[5]:.3f} is out of reach: its wrist centre ({pw[0]:.1f}, {pw[1]:.1f}, {pw[2]:.1f}) mm "
+    tool_e, base_e = _frame_pair(tool, "tool"), _frame_pair(base, "base")
+    near_dh = None if near is None else axes_to_dh(np.asarray(near, dtype=float).reshape(6)).tolist()
+    # one pose in plain floats: the branches inverse_batch gives, bit for bit, ten times sooner
+    branches = np.array(_inverse_one(pose.tolist(), near_dh, tool_e, base_e))     # (8, 6)
+    branches = branches[~np.isnan(branches[:, 0])]                   # a branch is all NaN or none
+    sols = found = None
+    if len(branches):
+        sols = _within_limits(branches)
+        if status is None and turn is None:
+            return sols
+        found = _select(sols, status, turn, near, tol_deg)
+        if found is not None:
+            return found
+    # no answer: say why, naming the flange pose (and the TCP's, with a tool or a base)
+    frames = tool is not None or base is not None
+    flange = _flange_poses(pose, tool, base) if frames else pose
+    if sols is None:
+        pw = ik.wrist_centre(_as_dh_frame6(flange)) * 1000.0
+        exc = Unreachable(
+            f"{_pose_text(flange)} is out of reach: its wrist centre ({pw[0]:.1f}, {pw[1]:.1f}, {pw[2]:.1f}) mm "
             f"is beyond the arm's reach of {1000 * (ik.ARM_L1 + ik.ARM_L2):.1f} mm from the A2 axis")
-    sols = _within_limits(branches[exists])
-    if status is None and turn is None:
-        return sols
-    return _select(pose, branches[exists], sols, status, turn, near, tol_deg)
+    else:
+        exc = _no_solution(flange, branches, sols, status, turn)
+    if frames:
+        exc = type(exc)(f"TCP {_pose_text(pose)} in the base frame puts the flange at: {exc}")
+    raise exc
+
+
+def _pose_text(p):
+    return f"pose X {p[0]:.3f} Y {p[1]:.3f} Z {p[2]:.3f} A {p[3]:.3f} B {p[4]:.3f} C {p[5]:.3f}"
 
 
 def _on_boundaries(sols, tol_deg):
@@ -590,25 +744,29 @@ def _on_boundaries(sols, tol_deg):
 def _pick(sols, status, turn, near):
     """The solutions with S and T (either may be None): (1, 6), (k, 6) or None when there are none."""
     s, t = status_turn(sols)
-    keep = np.ones(len(sols), bool)
-    if status is not None:
-        keep &= s == int(status)
-    if turn is not None:
-        keep &= t == int(turn)
-    if keep.sum() == 1 or (keep.any() and turn is not None and status is not None):
+    keep = [i for i in range(len(sols))
+            if (status is None or s[i] == int(status)) and (turn is None or t[i] == int(turn))]
+    if len(keep) == 1:
+        return sols[keep]
+    if keep and turn is not None and status is not None:
         return closest(sols[keep], HOME if near is None else near)[None]
-    return sols[keep] if keep.any() else None
+    return sols[keep] if keep else None
 
 
-def _select(pose, branches, sols, status, turn, near, tol_deg=None):
-    want = f"S {status}" if turn is None else (f"T {turn}" if status is None else f"S {status}, T {turn}")
+def _select(sols, status, turn, near, tol_deg=None):
+    """The solutions with S and/or T (see :func:`inverse`), or None when there are none."""
     if len(sols):
         found = _pick(sols, status, turn, near)
         if found is None and tol_deg is not None and tol_deg > _SNAP:
             found = _pick(_on_boundaries(sols, float(tol_deg)), status, turn, near)
-        if found is not None:
-            return found
-    # say why: which branch has the status, and what stops it
+        return found
+    return None
+
+
+def _no_solution(pose, branches, sols, status, turn):
+    """The error that says why no solution within the limits has S and/or T: which branch has the
+    status, and what stops it."""
+    want = f"S {status}" if turn is None else (f"T {turn}" if status is None else f"S {status}, T {turn}")
     s_all, t_all = status_turn(branches)
     reasons = []
     for row, s_b, t_b in zip(branches, np.atleast_1d(s_all), np.atleast_1d(t_all)):
@@ -620,6 +778,6 @@ def _select(pose, branches, sols, status, turn, near, tol_deg=None):
     avail = sorted({(int(a), int(b)) for a, b in zip(*map(np.atleast_1d, status_turn(sols)))}) if len(sols) else []
     have = ", ".join(f"S {a} T {b}" for a, b in avail) or "none"
     why = f" ({'; '.join(reasons)})" if reasons else ""
-    raise KinematicsError(
-        f"pose X {pose[0]:.3f} Y {pose[1]:.3f} Z {pose[2]:.3f} A {pose[3]:.3f} B {pose[4]:.3f} C {pose[5]:.3f} "
-        f"has no solution with {want} within the axis limits{why}; the solutions within limits have: {have}")
+    return KinematicsError(
+        f"{_pose_text(pose)} has no solution with {want} within the axis limits{why}; "
+        f"the solutions within limits have: {have}")

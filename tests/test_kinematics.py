@@ -491,3 +491,116 @@ def test_only_kuka_chooses_s_and_t(monkeypatch):
     np.testing.assert_allclose(solve_pose(pose, S, 0, near=q), q, atol=1e-4)
     with pytest.raises(kuka.KinematicsError):
         solve_pose(pose, S, T, near=q)
+
+
+# ---------------------------------------------------------------- the one-pose inverse
+
+def _reference_within_limits(rows):
+    """The limit rule of kuka.inverse written over arrays (numpy), as an independent reference."""
+    lo, hi = kuka.LIMITS[:, 0], kuka.LIMITS[:, 1]
+    tol, snap = 1e-9, 1e-9
+    rows = rows + 360.0 * ((rows < lo - tol).astype(float) - (rows > hi + tol))
+    rows = rows[((rows >= lo - tol) & (rows <= hi + tol)).all(axis=1)]
+    rows = np.minimum(np.maximum(rows, lo), hi)
+    rows[np.abs(rows) < snap] = 0.0
+    rows[np.abs(rows[:, 2] - kuka.PHI_DEG) < snap, 2] = kuka.PHI_DEG
+    r7 = np.round(rows, 7)
+    same = (r7[:, None, :] == r7[None, :, :]).all(axis=-1)
+    rows = rows[~np.triu(same, 1).any(axis=0)]
+    out = []
+    for r in rows:
+        for a4 in [v for v in (r[3] - 360.0, r[3], r[3] + 360.0) if lo[3] - tol <= v <= hi[3] + tol]:
+            for a6 in [v for v in (r[5] - 360.0, r[5], r[5] + 360.0) if lo[5] - tol <= v <= hi[5] + tol]:
+                out.append([r[0], r[1], r[2], min(max(a4, lo[3]), hi[3]), r[4], min(max(a6, lo[5]), hi[5])])
+    return np.array(out, dtype=float).reshape(-1, 6)
+
+
+def _reference_inverse(branches, status, turn, near):
+    """What kuka.inverse must return for one pose, from that pose's row of inverse_batch."""
+    sols = _reference_within_limits(branches[~np.isnan(branches[:, 0])])
+    if status is None and turn is None:
+        return sols
+    s, t = kuka.status_turn(sols)
+    keep = np.ones(len(sols), bool)
+    if status is not None:
+        keep &= s == status
+    if turn is not None:
+        keep &= t == turn
+    if not keep.any():
+        return None
+    if status is not None and turn is not None:
+        return kuka.closest(sols[keep], kuka.HOME if near is None else near)[None]
+    return sols[keep]
+
+
+TOOL = [350.0, 10.0, -150.0, 5.0, 45.0, -20.0]
+BASE = [800.0, -300.0, 250.0, 30.0, -10.0, 4.0]
+
+
+@pytest.mark.parametrize("tool, base", [(None, None), (TOOL, None), (None, BASE), (TOOL, BASE)])
+def test_the_one_pose_inverse_is_inverse_batch_bit_for_bit(tool, base):
+    # random axes across the whole range, their A4 and A6 often beyond +-180 deg (turn twins), and
+    # some on the singularities (A5 = 0, A3 = phi, the wrist centre on the A1 axis)
+    rng = np.random.default_rng(19)
+    axes = random_axes(400, 19)
+    axes[::7, 4] = 0.0
+    axes[1::7, 2] = kuka.PHI_DEG
+    axes[2::9] = [0.0, -90.0, 90.0, 0.0, 0.0, 0.0]
+    poses = kuka.forward(axes, tool=tool, base=base)
+    poses[::5] += rng.normal(0.0, 200.0, (len(poses[::5]), 6))      # some out of reach
+    near = random_axes(len(poses), 20)
+    batch = kuka.inverse_batch(poses, tool=tool, base=base)
+    batch_near = kuka.inverse_batch(poses, near=near, tool=tool, base=base)
+    assert np.isnan(batch[:, :, 0]).all(axis=1).any()               # the test set has unreachable poses
+    frames = kuka._frame_pair(tool, "tool"), kuka._frame_pair(base, "base")
+    checked = {"solutions": 0, "selected": 0, "none": 0, "unreachable": 0}
+    for i, pose in enumerate(poses):
+        # the branches, before any limit: the same bits as inverse_batch's row, NaN for NaN
+        one = np.array(kuka._inverse_one(pose.tolist(), None, *frames))
+        assert one.tobytes() == batch[i].tobytes(), i
+        near_dh = kuka.axes_to_dh(near[i]).tolist()
+        assert np.array(kuka._inverse_one(pose.tolist(), near_dh, *frames)).tobytes() == batch_near[i].tobytes()
+        # and what inverse makes of them: every solution, or the one of S and T, or an error
+        status, turn = kuka.status_turn(axes[i])
+        for st, nr, b in (((None, None), None, batch[i]), ((status, turn), None, batch[i]),
+                          ((status, None), None, batch[i]), ((status, turn), near[i], batch_near[i])):
+            want = _reference_inverse(b, *st, nr)
+            try:
+                got = kuka.inverse(pose, *st, near=nr, tool=tool, base=base)
+            except ik.Unreachable:
+                assert np.isnan(b[:, 0]).all()
+                checked["unreachable"] += 1
+                continue
+            except kuka.KinematicsError:
+                assert want is None or len(want) == 0, i
+                checked["none"] += 1
+                continue
+            assert got.tobytes() == want.tobytes(), (i, st)
+            checked["selected" if st != (None, None) else "solutions"] += 1
+    assert min(checked.values()) > 10, checked
+
+
+def test_the_one_pose_inverse_checks_tool_and_base_as_frame_matrix_does():
+    pose = kuka.forward(kuka.HOME)
+    with pytest.raises(ValueError, match="tool must be 6 numbers"):
+        kuka.inverse(pose, tool=[1, 2, 3])
+    with pytest.raises(ValueError, match="base .* not a finite number"):
+        kuka.inverse(pose, base=(0.0, 0.0, float("nan"), 0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="tool must be 6 numbers"):
+        kuka.inverse(pose, tool=[[1, 2, 3, 4, 5, 6]])
+    # a tool given as a list, a tuple or an array is the same tool
+    for tool in ([0, 0, 100, 0, 0, 0], (0.0, 0.0, 100.0, 0.0, 0.0, 0.0), np.array([0, 0, 100, 0, 0, 0.0])):
+        tcp = kuka.forward(kuka.HOME, tool=tool)
+        assert np.allclose(kuka.inverse(tcp, 2, 2, tool=tool), kuka.HOME, atol=1e-9)
+
+
+def test_status_turn_of_one_set_is_the_batch_rule():
+    # a few sets run in plain Python, many over arrays: the same bits, also next to every boundary
+    rng = np.random.default_rng(7)
+    axes = np.concatenate([random_axes(500, 7), [_near_boundaries(rng) for _ in range(500)]])
+    axes[::11, 2] = kuka.PHI_DEG - 1e-9 * rng.uniform(0.5, 1.5, len(axes[::11]))
+    s, t = kuka.status_turn(axes)
+    assert len(axes) > kuka._FEW and len(set(s.tolist())) == 8
+    assert [kuka.status_turn(a) for a in axes] == list(zip(s.tolist(), t.tolist()))
+    few = kuka.status_turn(axes[:5])
+    assert few[0].tolist() == s[:5].tolist() and few[1].tolist() == t[:5].tolist()
