@@ -3,7 +3,9 @@
 Prints, per configuration or pose: kuka.forward over 100,000 axes, pinocchio's forward
 kinematics in a Python loop (the flange of the same robot, loaded from meshes/kr5_arc.urdf),
 kuka.inverse_batch over 100,000 poses (all 8 branches) and single kuka.inverse calls, then the
-same with a tool and a base ($TOOL, $BASE), which compose two frames with every result.
+same with a tool and a base ($TOOL, $BASE), which compose two frames with every result, and last
+the single inverse as a program calls it (S, T, tool and base) beside inverse_batch and forward
+per pose, all from the one run.
 Each figure is the best of several repeats. Targets: forward <= 0.5 x pinocchio,
 inverse_batch <= 1.5 us and <= 3 x forward, inverse < 100 us; the default path (no tool, no
 base) as fast as without the frames.
@@ -60,6 +62,17 @@ def main():
             kuka.inverse(p, tool=tool, base=base)
 
     t_inv_tb = best(inverse_loop_tb, repeat=5) / 500
+    st = [kuka.status_turn(a) for a in axes[:500]]
+
+    def inverse_loop_st():
+        # the call a program makes for each taught pose: S and T given, tool and base selected
+        for p, (s, t) in zip(tcp[:500], st):
+            try:
+                kuka.inverse(p, s, t, tool=tool, base=base)
+            except kuka.KinematicsError:
+                pass
+
+    t_inv_st = best(inverse_loop_st, repeat=5) / 500
 
     us = 1e6
     print(f"kuka.forward         {t_fwd * us:7.3f} us per configuration (100,000 at once)")
@@ -72,6 +85,9 @@ def main():
     print(f"kuka.inverse         {t_inv * us:7.1f} us per call (one pose, every solution within limits)")
     print(f"with tool and base: forward {t_fwd_tb * us:.3f} us, inverse_batch {t_ikb_tb * us:.3f} us, "
           f"inverse {t_inv_tb * us:.1f} us")
+    print(f"single inverse (one pose, S and T, tool and base) {t_inv_st * us:.1f} us "
+          f"(goal < 100 us){'' if t_inv_st < 100e-6 else '  OVER'}; per pose beside it: "
+          f"inverse_batch {t_ikb_tb * us:.3f} us, forward {t_fwd_tb * us:.3f} us")
 
 
 if __name__ == "__main__":

@@ -595,20 +595,27 @@ def _within_limits(rows):
     most 8 rows, for which numpy's cost per call is most of the time.
     """
     rows = np.asarray(rows, dtype=float).reshape(-1, 6).tolist()
-    return np.array(_within_limits_list(rows), dtype=float).reshape(-1, 6)
+    return np.array(_with_twins(_kept_rows(rows)), dtype=float).reshape(-1, 6)
 
 
-def _within_limits_list(rows):
-    """:func:`_within_limits` on a list of rows of 6 floats, giving a list."""
+def _kept_rows(rows):
+    """The rows (lists of 6 floats) that a shift by whole turns brings within the limits, put on
+    the limits and bits' boundaries within rounding, duplicates removed; A4 and A6 as they came."""
     kept = []
     for row in rows:
         r = []
         for v, (lo_t, hi_t, lo, hi) in zip(row, _LIM):
-            v = v + 360.0 * ((1.0 if v < lo_t else 0.0) - (1.0 if v > hi_t else 0.0))
+            if v < lo_t:
+                v += 360.0
+            elif v > hi_t:
+                v -= 360.0
             if not lo_t <= v <= hi_t:            # (NaN too)
                 break
-            v = min(max(v, lo), hi)
-            r.append(0.0 if abs(v) < _SNAP else v)
+            if v < lo:
+                v = lo
+            elif v > hi:
+                v = hi
+            r.append(0.0 if abs(v) < _SNAP else v)    # (-0.0 too)
         else:
             if abs(r[2] - PHI_DEG) < _SNAP:
                 r[2] = PHI_DEG
@@ -617,6 +624,11 @@ def _within_limits_list(rows):
         # branches that coincide on a singularity; their twins coincide too
         r7 = [tuple(r) for r in np.round(np.array(kept), 7).tolist()]
         kept = [r for j, r in enumerate(kept) if r7[j] not in r7[:j]]
+    return kept
+
+
+def _with_twins(kept):
+    """The rows of :func:`_kept_rows` with every A4 and A6 a turn away that is within the limits."""
     (lo4, hi4), (lo6, hi6) = _LIM[3][2:], _LIM[5][2:]
     return [[r[0], r[1], r[2], a4, r[4], a6]
             for r in kept for a4 in _twins(r[3], lo4, hi4) for a6 in _twins(r[5], lo6, hi6)]
@@ -641,14 +653,18 @@ _FEW = 64        # rows up to which status_turn runs in plain Python
 def _status_turn_list(rows):
     """:func:`status_turn` of rows of 6 floats, as a list of (S, T): the same arithmetic, in Python."""
     out = []
+    overhead = {}                    # (A2, A3) -> bit 0: turn twins share it
     for ax in rows:
-        t2 = (ax[1] - _A2_OFF) * -1.0 * _RAD
-        t3 = (ax[2] - _A3_OFF) * 1.0 * _RAD
-        psi = t2 - t3
-        r = _A1 + _A2 * float(_cos(t2)) + _A3 * float(_cos(psi)) + _B4 * float(_sin(psi))
-        s = (r < 0) + 2 * (ax[2] >= PHI_DEG - _SNAP) + 4 * ((ax[4] + _SNAP) % 360.0 >= 180.0)
-        t = sum(1 << i for i, v in enumerate(ax) if v < -_SNAP)
-        out.append((int(s), t))
+        key = (ax[1], ax[2])
+        if key not in overhead:
+            t2 = (ax[1] - _A2_OFF) * -1.0 * _RAD
+            t3 = (ax[2] - _A3_OFF) * 1.0 * _RAD
+            psi = t2 - t3
+            overhead[key] = _A1 + _A2 * float(_cos(t2)) + _A3 * float(_cos(psi)) + _B4 * float(_sin(psi)) < 0
+        s = overhead[key] + 2 * (ax[2] >= PHI_DEG - _SNAP) + 4 * ((ax[4] + _SNAP) % 360.0 >= 180.0)
+        t = ((ax[0] < -_SNAP) + 2 * (ax[1] < -_SNAP) + 4 * (ax[2] < -_SNAP) + 8 * (ax[3] < -_SNAP)
+             + 16 * (ax[4] < -_SNAP) + 32 * (ax[5] < -_SNAP))
+        out.append((int(s), int(t)))
     return out
 
 
@@ -706,11 +722,21 @@ def inverse(pose, status=None, turn=None, near=None, tool=None, base=None, tol_d
     # one pose in plain floats: the branches inverse_batch gives, bit for bit, ten times sooner
     branches = np.array(_inverse_one(pose.tolist(), near_dh, tool_e, base_e))     # (8, 6)
     branches = branches[~np.isnan(branches[:, 0])]                   # a branch is all NaN or none
-    sols = found = None
+    sols = None
     if len(branches):
-        sols = _within_limits(branches)
+        kept = _kept_rows(branches.tolist())
         if status is None and turn is None:
-            return sols
+            return np.array(_with_twins(kept), dtype=float).reshape(-1, 6)
+        if status is not None and kept:
+            # S does not change with A4 and A6 a turn away: only the rows with S need their twins.
+            # What it finds is what the whole set below finds; the rest (none found, the
+            # read-back tolerance) goes the long way.
+            s_rows = status_turn(np.array(kept))[0]
+            few = _with_twins([r for r, s in zip(kept, s_rows) if s == int(status)])
+            found = _pick(np.array(few), status, turn, near) if few else None
+            if found is not None:
+                return found
+        sols = np.array(_with_twins(kept), dtype=float).reshape(-1, 6)
         found = _select(sols, status, turn, near, tol_deg)
         if found is not None:
             return found
