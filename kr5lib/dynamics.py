@@ -8,7 +8,7 @@ with q the axis angles A1..A6 (the controller's signs, radians inside), M the 6x
 h the Coriolis, centrifugal and gravity torques and tau the torques the drives put on the axes
 (N m, positive in the axis's positive direction). pinocchio computes them from the URDF
 meshes/kr5_arc.urdf, whose masses come from the link meshes with 127 kg in all
-(:func:`kr5lib.model.link_inertials`):
+(:func:`kr5lib.meshes.link_inertials`):
 
 * :func:`torques`, the inverse dynamics by the recursive Newton-Euler algorithm (RNEA);
 * :func:`mass_matrix` by the composite rigid body algorithm (CRBA), :func:`gravity`,

@@ -34,7 +34,7 @@ from kr5lib import model
 
 __all__ = ["LINKS", "link_triangles", "link_triangles_at_zero", "stl_bytes", "read_stl",
            "write_meshes", "cylinder", "box", "sphere", "rounded_plate", "mass_properties",
-           "link_volumes"]
+           "link_volumes", "link_inertials"]
 
 LINKS = model.LINK_NAMES
 
@@ -306,6 +306,40 @@ def link_volumes():
     return np.array([mass_properties(link_triangles(link))[0] for link in LINKS])
 
 
+def _sig(x, digits=6):
+    """x rounded to `digits` significant figures (what the URDF keeps of a mass property)."""
+    return float(f"{float(x):.{digits}g}") + 0.0
+
+
+def link_inertials():
+    """Mass (kg), centre of mass (m, link frame) and inertia about it (kg m^2, link axes) per link.
+
+    Every link mesh is taken as a solid of one density, chosen so that the
+    seven parts together weigh model.MASS_KG (the published 127 kg): about 1340 kg/m^3, well below
+    cast aluminium's 2700 because the real housings are hollow. This spreads the mass as the
+    outer shape does, not as motors and gears do; the numbers are a model for teaching, not
+    KUKA's. Rounded to 0.1 um and 1e-9 kg m^2, then to 6 significant figures, as the URDF
+    stores them.
+
+    Example:
+        >>> inertials = link_inertials()
+        >>> round(sum(m for m, _, _ in inertials.values()), 3)
+        127.0
+        >>> round(inertials["arm"][0], 1)                # the arm with the A4..A6 motors, kg
+        36.5
+    """
+    volumes = link_volumes()
+    density = model.MASS_KG / volumes.sum()
+    out = {}
+    for link in LINKS:
+        m, c, inertia = mass_properties(link_triangles(link), density)
+        # rounded to 0.1 um and 1e-9 kg m^2 first: what is zero by symmetry is written 0,
+        # not the last bits of a sum
+        out[link] = (_sig(m), tuple(_sig(round(v, 7)) for v in c),
+                     tuple(_sig(round(inertia[i, j], 9)) for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))))
+    return out
+
+
 def stl_bytes(triangles, name):
     """Binary STL of (n, 3, 3) triangles: 80-byte header, count, 50 bytes per facet.
 
@@ -353,7 +387,7 @@ def write_meshes(folder):
         p = folder / f"{link}.stl"
         p.write_bytes(stl_bytes(link_triangles(link), link))
         paths.append(p)
-    paths.append(model.write_urdf(folder / "kr5_arc.urdf"))
+    paths.append(model.write_urdf(link_inertials(), folder / "kr5_arc.urdf"))
     return paths
 
 

@@ -8,7 +8,8 @@ axis points out of the flange). The same table
 
 * gives every link frame with plain numpy (`link_frames`, used by kr5lib.viz
   so that drawing the robot needs no pinocchio),
-* is written out as meshes/kr5_arc.urdf (`urdf_text`, `write_urdf`),
+* is written out as meshes/kr5_arc.urdf (`urdf_text`, `write_urdf`, with the inertials that
+  kr5lib.meshes computes from the link meshes: meshes builds on this module, not the reverse),
 * and is loaded back into pinocchio (`load`, `forward_matrix`), which is how
   the course cross-checks kuka.forward against an independent library.
 
@@ -29,11 +30,13 @@ from pathlib import Path
 
 import numpy as np
 
+from kr5lib.kuka import LIMITS, VMAX, VMAX_RATED
+
 __all__ = [
     "CHAIN", "FLANGE_ORIGIN", "LINK_NAMES", "JOINT_NAMES", "LIMITS_DEG", "VMAX_DEG_S",
     "VMAX_RATED_DEG_S", "URDF_PATH", "MESH_DIR", "origin_matrix", "link_frames",
     "flange_matrix", "urdf_text", "write_urdf", "load", "forward_matrix",
-    "MASS_KG", "link_inertials",
+    "MASS_KG",
 ]
 
 # Repository's meshes/ folder (kr5lib is installed in editable mode from the repository).
@@ -61,16 +64,13 @@ CHAIN = (
 # The fixed KUKA flange frame on the A6 link.
 FLANGE_ORIGIN = ((0.0, 0.0, -0.115), (0.0, PI / 2, -PI / 2))
 
-# Seed Table 4.1 (deg, deg/s): the axis ranges, the lab's speeds (what $VEL_AXIS
-# percents refer to) and the rated-payload speeds of the data sheet.
-LIMITS_DEG = np.array([[-155, 155], [-180, 65], [-15, 158],
-                       [-350, 350], [-130, 130], [-350, 350]], dtype=float)
-VMAX_DEG_S = np.array([192, 192, 310, 365, 644, 1128], dtype=float)
-VMAX_RATED_DEG_S = np.array([154, 154, 228, 343, 384, 721], dtype=float)
+# Seed Table 4.1 (deg, deg/s), defined once in kr5lib.kuka: the axis ranges, the lab's speeds
+# (what $VEL_AXIS percents refer to) and the rated-payload speeds of the data sheet.
+LIMITS_DEG, VMAX_DEG_S, VMAX_RATED_DEG_S = LIMITS, VMAX, VMAX_RATED
 
 #: The manipulator's mass, "approx. 127 kg", from KUKA's KR 5 arc specification (basic
 #: data), the figure the seed quotes in its chapter 1. KUKA publishes no masses or inertias
-#: of the single links, so `link_inertials` computes them from the link meshes.
+#: of the single links, so `kr5lib.meshes.link_inertials` computes them from the link meshes.
 MASS_KG = 127.0
 
 
@@ -190,53 +190,19 @@ def link_color(link):
     return _COLORS.get(link, _ORANGE)[1]
 
 
-def _sig(x, digits=6):
-    """x rounded to `digits` significant figures (what the URDF keeps of a mass property)."""
-    return float(f"{float(x):.{digits}g}") + 0.0
-
-
-def link_inertials():
-    """Mass (kg), centre of mass (m, link frame) and inertia about it (kg m^2, link axes) per link.
-
-    Every link mesh of kr5lib.meshes is taken as a solid of one density, chosen so that the
-    seven parts together weigh MASS_KG (the published 127 kg): about 1340 kg/m^3, well below
-    cast aluminium's 2700 because the real housings are hollow. This spreads the mass as the
-    outer shape does, not as motors and gears do; the numbers are a model for teaching, not
-    KUKA's. Rounded to 0.1 um and 1e-9 kg m^2, then to 6 significant figures, as the URDF
-    stores them.
-
-    Example:
-        >>> inertials = link_inertials()
-        >>> round(sum(m for m, _, _ in inertials.values()), 3)
-        127.0
-        >>> round(inertials["arm"][0], 1)                # the arm with the A4..A6 motors, kg
-        36.5
-    """
-    from kr5lib import meshes  # meshes builds on this module
-
-    volumes = meshes.link_volumes()
-    density = MASS_KG / volumes.sum()
-    out = {}
-    for link in LINK_NAMES:
-        m, c, inertia = meshes.mass_properties(meshes.link_triangles(link), density)
-        # rounded to 0.1 um and 1e-9 kg m^2 first: what is zero by symmetry is written 0,
-        # not the last bits of a sum
-        out[link] = (_sig(m), tuple(_sig(round(v, 7)) for v in c),
-                     tuple(_sig(round(inertia[i, j], 9)) for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))))
-    return out
-
-
-def urdf_text(mesh_prefix=""):
+def urdf_text(inertials, mesh_prefix=""):
     """The URDF of the KR 5 arc as a string (deterministic, so it can be regenerated and compared).
 
     Joints A1..A6 are revolute about their z axes with the ranges and speeds of
     seed Table 4.1 in rad and rad/s (velocity = the lab's speed column, the one
     $VEL_AXIS percents refer to); each link has its STL mesh as visual; the
     fixed joint `flange_joint` carries the frame `flange`; each link's inertial is
-    `link_inertials()` (masses from the meshes, 127 kg in all).
+    ``inertials[link]``, as :func:`kr5lib.meshes.link_inertials` computes them (masses from the
+    meshes, 127 kg in all; meshes/kr5_arc.urdf is written by :func:`kr5lib.meshes.write_meshes`).
 
     Example:
-        >>> '<joint name="A1" type="revolute">' in urdf_text()
+        >>> zero = (1.0, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 1.0, 0.0, 1.0))
+        >>> '<joint name="A1" type="revolute">' in urdf_text(dict.fromkeys(LINK_NAMES, zero))
         True
     """
     lines = ['<?xml version="1.0"?>',
@@ -246,9 +212,8 @@ def urdf_text(mesh_prefix=""):
              "     is KUKA's flange coordinate system. Limits and speeds: seed Table 4.1",
              "     (speeds: the lab's column; rated-payload speeds in each joint's comment).",
              "     Inertials: the link meshes as solids of one density, 127 kg in all (KUKA's",
-             "     KR 5 arc specification gives approx. 127 kg); see model.link_inertials. -->",
+             "     KR 5 arc specification gives approx. 127 kg); see meshes.link_inertials. -->",
              '<robot name="kr5_arc">']
-    inertials = link_inertials()
     seen = set()
     for link in LINK_NAMES:
         name, rgba = _COLORS.get(link, _ORANGE)
@@ -294,10 +259,10 @@ def urdf_text(mesh_prefix=""):
     return "\n".join(lines)
 
 
-def write_urdf(path=URDF_PATH):
-    """Write `urdf_text()` to path (default meshes/kr5_arc.urdf); returns the path."""
+def write_urdf(inertials, path=URDF_PATH):
+    """Write `urdf_text(inertials)` to path (default meshes/kr5_arc.urdf); returns the path."""
     path = Path(path)
-    path.write_text(urdf_text(), encoding="utf-8")
+    path.write_text(urdf_text(inertials), encoding="utf-8")
     return path
 
 

@@ -98,7 +98,7 @@ from kr5lib import model
 __all__ = ["View", "show", "solutions", "jog", "live", "simulate", "sample_moves", "PTP", "LIN", "CIRC",
            "Motion", "viewer_script", "reset_page", "reach_view", "HOME_DEG", "REACH_COLORS", "REACH_NONE"]
 
-HOME_DEG = np.array([0.0, -90.0, 90.0, 0.0, 0.0, 0.0])
+from kr5lib.kuka import HOME as HOME_DEG  # noqa: E402  (KUKA's home position, defined once in kuka)
 _ROOT = "/meshcat"
 _LIBRARY = "kr5lib_meshes"     # the hidden meshes every robot in a page is copied from
 # meshcat's browser viewer, found without importing meshcat (which pulls in zmq and tornado)

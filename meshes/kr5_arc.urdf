@@ -5,7 +5,7 @@
      is KUKA's flange coordinate system. Limits and speeds: seed Table 4.1
      (speeds: the lab's column; rated-payload speeds in each joint's comment).
      Inertials: the link meshes as solids of one density, 127 kg in all (KUKA's
-     KR 5 arc specification gives approx. 127 kg); see model.link_inertials. -->
+     KR 5 arc specification gives approx. 127 kg); see meshes.link_inertials. -->
 <robot name="kr5_arc">
   <material name="kuka_grey"><color rgba="0.3 0.31 0.33 1"/></material>
   <material name="kuka_orange"><color rgba="1 0.4 0 1"/></material>

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from kr5lib import dynamics, kuka, model, trajectory
+from kr5lib import dynamics, kuka, meshes, model, trajectory
 
 import pinocchio as pin  # noqa: E402  (only model.py, dynamics.py and the tests import it)
 
@@ -17,7 +17,7 @@ def random_state(n, seed):
 
 def test_the_model_weighs_the_published_127_kg():
     m, _ = model.load()
-    inertials = model.link_inertials()
+    inertials = meshes.link_inertials()
     # pinocchio keeps the moving links; the base stands on the floor
     assert pin.computeTotalMass(m) + inertials["base"][0] == pytest.approx(model.MASS_KG, abs=1e-3)
     assert [round(m.inertias[i].mass, 6) for i in range(7)] == [round(inertials[k][0], 6) for k in model.LINK_NAMES]
@@ -27,7 +27,7 @@ def test_the_model_weighs_the_published_127_kg():
 
 
 def test_every_link_inertia_is_physical():
-    for link, (mass, com, (ixx, ixy, ixz, iyy, iyz, izz)) in model.link_inertials().items():
+    for link, (mass, com, (ixx, ixy, ixz, iyy, iyz, izz)) in meshes.link_inertials().items():
         inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
         eig = np.linalg.eigvalsh(inertia)
         assert eig[0] > 0, link

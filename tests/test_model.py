@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from kr5lib import kuka, model
+from kr5lib import kuka, meshes, model
 import reference_chain  # tests/reference_chain.py (pytest puts tests/ on sys.path)
 
 import pinocchio as pin  # noqa: E402  (only model.py and the tests import it)
@@ -13,7 +13,7 @@ AXES = st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6).map(
 
 
 def test_committed_urdf_is_the_generated_one():
-    assert model.URDF_PATH.read_text(encoding="utf-8") == model.urdf_text()
+    assert model.URDF_PATH.read_text(encoding="utf-8") == model.urdf_text(meshes.link_inertials())
 
 
 def test_pinocchio_reads_six_revolute_joints_a1_to_a6_and_the_flange_frame():
