@@ -343,7 +343,7 @@ def _flange(axes_deg):
 
 
 def forward_matrix(axes_deg, tool=None, base=None):
-    """The flange frame in $ROBROOT, ``(..., 4, 4)`` with translation in mm.
+    """The flange frame in $ROBROOT, ``(..., 4, 4)`` with translation in mm (seed eq. 2.1, Table 2.1).
 
     With ``tool`` ($TOOL) and/or ``base`` ($BASE), X, Y, Z (mm), A, B, C (deg) each, the TCP
     in the base frame instead (:func:`flange_to_tcp`). The tests hold it against the DH chain
@@ -363,6 +363,8 @@ def forward_matrix(axes_deg, tool=None, base=None):
 
 def forward(axes_deg, tool=None, base=None):
     """The flange pose X, Y, Z (mm), A, B, C (deg) for axis angles ``(..., 6)`` (deg).
+
+    The DH chain of seed Table 2.1 (eq. 2.1) with the angle map of Table 4.2, A, B, C of eq. 4.7.
 
     With ``tool`` ($TOOL, the TCP in the flange frame) and/or ``base`` ($BASE, the base
     frame in $ROBROOT), each X, Y, Z (mm), A, B, C (deg), the pose of the TCP in the base
@@ -417,6 +419,8 @@ def _flange_poses(poses, tool, base):
 
 def inverse_batch(poses, near=None, tool=None, base=None):
     """The 8 closed-form branches for each pose: ``(N, 6)`` -> ``(N, 8, 6)`` axis angles, deg.
+
+    The wrist-partitioned solution of seed eq. 4.7-4.11 (with the 2R arm of eq. 4.3-4.4), Fig. 2.1.
 
     Branch ``k`` is the one whose status S is ``k`` (bit 0 overhead, bit 1 elbow, bit 2
     wrist; see :func:`status_turn`), except exactly on a singularity where two branches
@@ -507,7 +511,7 @@ _sin, _cos = np.sin, np.cos
 
 
 def status_turn(axes_deg):
-    """Status S and turn T of axis angles (deg) as the controller defines them.
+    """Status S and turn T of axis angles (deg) as the controller defines them (seed 4.1.3, Fig. 2.1).
 
     S bit 0: 1 in the overhead area, where the wrist centre has negative x in the A1 frame;
     bit 1: 1 when A3 >= phi = atan(120/620) = 10.954 deg (the stretched elbow);
@@ -570,7 +574,7 @@ def _limit_message(i, v, lo, hi):
 
 
 def check_axes(axes_deg):
-    """Return the axes ``(6,)`` if all are within Table 4.1, else raise :class:`AxisLimitError`.
+    """Return the axes ``(6,)`` if all are within seed Table 4.1, else raise :class:`AxisLimitError`.
 
     >>> check_axes([0, 70, 90, 0, 0, 0])
     Traceback (most recent call last):
@@ -684,6 +688,8 @@ def closest(solutions, current):
 
 def inverse(pose, status=None, turn=None, near=None, tool=None, base=None, tol_deg=None):
     """Every axes solution within the limits for one pose X, Y, Z (mm), A, B, C (deg).
+
+    Seed eq. 4.7-4.11 for the branches, Table 4.1 for the limits, the seed's 2.4 rule to choose.
 
     Returns ``(k, 6)`` in degrees: for each existing branch (:func:`inverse_batch`) every
     combination of the angles that differ by 360 deg (A4 and A6 have +-350 deg ranges) that

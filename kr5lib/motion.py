@@ -242,6 +242,7 @@ def servo_measured(axes_cmd, dt=IPO_CYCLE_S, delay_s=SERVO_DELAY_S, lag_s=SERVO_
 
     At a constant speed v the measured position trails the commanded one by
     v (delay_s + lag_s + dt / 2): the half cycle is the hold of each commanded value.
+    This is the seed's rightward shift of the robot's curves, Fig. 4.10-4.11.
 
     >>> m = servo_measured(np.r_[np.zeros(3), np.ones(400)][:, None] * np.ones(6))
     >>> float(m[4, 0]), round(float(m[-1, 0]), 6)      # still at rest 2 cycles after the step
