@@ -1,6 +1,8 @@
 """How long the course takes to run: each notebook of notebooks/ top to bottom in a fresh kernel,
-and all of notebooks/ under nbval as `make test` runs it. Targets: under 15 s a notebook, under 90 s
-for nbval over notebooks/ (on this 2-core machine)."""
+all of notebooks/ under nbval as `make test` runs it, and then `make test` itself, the whole suite
+on its two workers (`-n 2`), as the README runs it. Targets: under 15 s a notebook, under 90 s for
+nbval over notebooks/, under 5 min for `make test` on a fresh clone at low load (on this 2-core
+machine; the load average is printed beside the figure, since other work on the machine slows it)."""
 import os
 import subprocess
 import sys
@@ -15,6 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def main():
+    start_env = dict(os.environ)           # make test gets the caller's environment, not the kernels'
     with tempfile.TemporaryDirectory(prefix="kr5-bench-course-") as tmp:
         # as a student runs them: no KR5_FAST (the tests set it for nbval below)
         env = {"MPLBACKEND": "Agg", "PYDEVD_DISABLE_FILE_VALIDATION": "1"}
@@ -43,6 +46,18 @@ def main():
         dt = time.perf_counter() - t0
         last = (proc.stdout.strip().splitlines() or ["(no output)"])[-1]
         print(f"{'nbval over notebooks/':38s} {dt:5.1f} s  ({last})")
+    # the whole suite as the README runs it: make's own environment, two workers
+    load = os.getloadavg()[0]
+    env = {k: v for k, v in start_env.items() if k not in ("KR5_FAST", "PYTEST_ARGS")}
+    t0 = time.perf_counter()
+    proc = subprocess.run(["make", "test"], cwd=ROOT, env=env, capture_output=True, text=True)
+    dt = time.perf_counter() - t0
+    last = (proc.stdout.strip().splitlines() or ["(no output)"])[-1]
+    print(f"{'make test (2 workers)':38s} {dt:5.1f} s  (goal < 300 s{'' if dt < 300 else ': OVER'}; "
+          f"load average {load:.1f} before, {os.getloadavg()[0]:.1f} after; {last})")
+    if proc.returncode:
+        print(proc.stdout[-3000:], proc.stderr[-2000:], sep="\n")
+        sys.exit(proc.returncode)
 
 
 if __name__ == "__main__":
