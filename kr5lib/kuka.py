@@ -23,6 +23,7 @@ array([ 915.,    0., 1120.,    0.,    0.,    0.])
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 
@@ -498,11 +499,14 @@ def _inverse_one(pose, near_dh, tool, base):
         e = _tcp_to_flange_entries(_rotation(sa, ca, sb, cb, sc, cc) + (x, y, z), tool, base)
         p, xf, zf = e[9:12], e[0:9:3], e[2:9:3]
     near1, near4 = (0.0, 0.0) if near_dh is None else (near_dh[0], near_dh[3])
+    (k1, o1), (k2, o2), (k3, o3), (k4, o4), (k5, o5), (k6, o6) = _DEG_SIGN_OFFSET
     out = []
-    for branch in ik.branches_one((p[0] * 0.001, p[1] * 0.001, p[2] * 0.001), zf, xf, near1, near4):
-        row = [t * k + o for t, (k, o) in zip(branch, _DEG_SIGN_OFFSET)]
-        if row[2] > 180.0:
-            row[2] -= 360.0
+    for t1, t2, t3, t4, t5, t6 in ik.branches_one((p[0] * 0.001, p[1] * 0.001, p[2] * 0.001),
+                                                  zf, xf, near1, near4):
+        a3 = t3 * k3 + o3
+        if a3 > 180.0:
+            a3 -= 360.0
+        row = [t1 * k1 + o1, t2 * k2 + o2, a3, t4 * k4 + o4, t5 * k5 + o5, t6 * k6 + o6]
         out.append([v + 360.0 if v <= -180.0 else v for v in row])
     return out
 
@@ -721,24 +725,25 @@ def inverse(pose, status=None, turn=None, near=None, tool=None, base=None, tol_d
     array([[  0., -90.,  90.,   0.,   0.,   0.]])
     """
     pose = np.asarray(pose, dtype=float).reshape(6)
-    if not np.isfinite(pose).all():
-        raise KinematicsError(f"the pose {pose.tolist()} has a value that is not a finite number")
+    values = pose.tolist()
+    if not all(map(math.isfinite, values)):
+        raise KinematicsError(f"the pose {values} has a value that is not a finite number")
     tool_e, base_e = _frame_pair(tool, "tool"), _frame_pair(base, "base")
     near_dh = None if near is None else axes_to_dh(np.asarray(near, dtype=float).reshape(6)).tolist()
-    # one pose in plain floats: the branches inverse_batch gives, bit for bit, ten times sooner
-    branches = np.array(_inverse_one(pose.tolist(), near_dh, tool_e, base_e))     # (8, 6)
-    branches = branches[~np.isnan(branches[:, 0])]                   # a branch is all NaN or none
+    # one pose in plain floats: the branches inverse_batch gives, bit for bit, in a fraction of
+    # its time for one pose; a branch is all NaN (out of reach) or none (NaN != NaN)
+    rows = [b for b in _inverse_one(values, near_dh, tool_e, base_e) if b[0] == b[0]]
+    branches = np.array(rows, dtype=float).reshape(-1, 6)
     sols = None
-    if len(branches):
-        kept = _kept_rows(branches.tolist())
+    if rows:
+        kept = _kept_rows(rows)
         if status is None and turn is None:
             return np.array(_with_twins(kept), dtype=float).reshape(-1, 6)
         if status is not None and kept:
             # S does not change with A4 and A6 a turn away: only the rows with S need their twins.
             # What it finds is what the whole set below finds; the rest (none found, the
             # read-back tolerance) goes the long way.
-            s_rows = status_turn(np.array(kept))[0]
-            few = _with_twins([r for r, s in zip(kept, s_rows) if s == int(status)])
+            few = _with_twins([r for r, (s, _) in zip(kept, _status_turn_list(kept)) if s == int(status)])
             found = _pick(np.array(few), status, turn, near) if few else None
             if found is not None:
                 return found
