@@ -39,18 +39,22 @@ $(STAMP): environment.txt pyproject.toml
 	  || { echo "could not turn nbgrader's lab extension off"; exit 1; }
 	touch $(STAMP)
 
-# The whole project is the lab's root (notebooks/ and exercises/ side by side); the printed
+# The lab's root is the student's working folder $(WORK) (git-ignored): copies of notebooks/ and
+# exercises/ made on the first start and kept on later ones (kr5lib/lab.py says how a new version of
+# the course comes in), so that nothing the lab saves reaches a file of the course. The printed
 # address opens the first chapter. Kernels talk to the server over CurveZMQ-encrypted sockets
 # (their kernelspec supports it), the setting that ipykernel's "running over TCP without
 # encryption" warning asks for. No news feed and no update check (jupyterlab-settings/overrides.json5):
 # the lab asks nothing of the network.
-LAB_FLAGS := --ServerApp.root_dir=$(CURDIR) --LabApp.default_url=/lab/tree/notebooks/00_introduction.ipynb \
+WORK ?= work
+LAB_FLAGS := --ServerApp.root_dir=$(abspath $(WORK)) --LabApp.default_url=/lab/tree/notebooks/00_introduction.ipynb \
 	--KernelManager.transport_encryption=auto --LabApp.news_url=None \
 	--LabApp.app_settings_dir=$(CURDIR)/jupyterlab-settings \
 	--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate \
 	--ip=127.0.0.1 --port=$(PORT) --no-browser $(ROOT_FLAG)
 
 lab: $(STAMP)
+	$(BIN)/python -m kr5lib.lab $(WORK)
 	$(BIN)/jupyter lab $(LAB_FLAGS)
 
 # Two workers, one per core of the machines the course is tested on; PYTEST_ARGS= runs them in one.

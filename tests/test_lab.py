@@ -290,3 +290,155 @@ def test_chapters_08_09_and_11_leave_nothing_in_the_temp_directory(tmp_path):
         time.sleep(0.2)
         left = sorted(p.name for p in private.iterdir())
     assert left == [], f"left in the temp directory: {left}"
+
+
+# --- the student's own copies: nothing the lab saves reaches a file of the course ------------------
+
+COURSE_NOTEBOOKS = sorted(p for folder in ("notebooks", "solutions", "exercises") for p in (ROOT / folder).glob("*.ipynb"))
+
+
+def jupyter_metadata():
+    """What JupyterLab writes into a notebook's metadata when its python3 kernel starts: the kernel
+    spec's names and the kernel's language_info (ipykernel's, with this Python's version)."""
+    from ipykernel.ipkernel import IPythonKernel
+    from jupyter_client.kernelspec import KernelSpecManager
+
+    spec = KernelSpecManager().get_kernel_spec("python3")
+    return {"kernelspec": {"display_name": spec.display_name, "language": spec.language, "name": "python3"},
+            "language_info": dict(IPythonKernel.language_info)}
+
+
+@pytest.mark.parametrize("path", COURSE_NOTEBOOKS, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_a_committed_notebook_already_carries_the_metadata_jupyter_writes_on_open(path):
+    import json
+
+    meta = json.loads(path.read_text(encoding="utf-8"))["metadata"]
+    want = jupyter_metadata()
+    assert {k: meta.get(k) for k in want} == want, (
+        f"{path.relative_to(ROOT)}: opening it in the lab would rewrite its metadata to {want}")
+
+
+def test_the_working_folder_is_made_once_and_a_students_edits_are_kept(tmp_path):
+    import json
+
+    from kr5lib import lab as worklab
+
+    course = tmp_path / "course"
+    for folder in worklab.FOLDERS:
+        (course / folder).mkdir(parents=True)
+
+    def notebook(*sources):
+        return json.dumps({"cells": [{"cell_type": "code", "id": f"c{i}", "metadata": {}, "execution_count": None,
+                                      "outputs": [], "source": s} for i, s in enumerate(sources)],
+                           "metadata": {}, "nbformat": 4, "nbformat_minor": 5})
+
+    (course / "notebooks" / "00_intro.ipynb").write_text(notebook("x = 1"))
+    (course / "exercises" / "01_dh.ipynb").write_text(notebook("def f(): raise NotImplementedError"))
+    work = course / "work"
+    said = worklab.prepare(course, work)
+    assert said == ["copied notebooks/00_intro.ipynb into work/notebooks/",
+                    "copied exercises/01_dh.ipynb into work/exercises/"]
+    mine = work / "exercises" / "01_dh.ipynb"
+    # the student answers the exercise; chapter 00 is only run (outputs and metadata change)
+    mine.write_text(notebook("def f(): return 1"))
+    ran = json.loads((work / "notebooks" / "00_intro.ipynb").read_text())
+    ran["cells"][0]["outputs"] = [{"output_type": "stream", "name": "stdout", "text": "1\n"}]
+    ran["metadata"] = jupyter_metadata()
+    (work / "notebooks" / "00_intro.ipynb").write_text(json.dumps(ran))
+    assert worklab.prepare(course, work) == []                     # a later start changes nothing
+    assert "return 1" in mine.read_text()
+    # a new version of the course: both files change, and a chapter is added
+    (course / "notebooks" / "00_intro.ipynb").write_text(notebook("x = 2"))
+    (course / "exercises" / "01_dh.ipynb").write_text(notebook("def f(): raise NotImplementedError", "# new"))
+    (course / "notebooks" / "02_fk.ipynb").write_text(notebook("y = 3"))
+    said = worklab.prepare(course, work)
+    assert "updated work/notebooks/00_intro.ipynb to the course's new version (you had not edited it)" in said
+    assert "copied notebooks/02_fk.ipynb into work/notebooks/" in said
+    kept = [s for s in said if s.startswith("kept your work/exercises/01_dh.ipynb")]
+    assert kept and "rename your copy" in kept[0], said
+    assert "return 1" in mine.read_text() and "x = 2" in (work / "notebooks" / "00_intro.ipynb").read_text()
+    # the documented way in: rename the copy, start again; the work is in the renamed file
+    mine.rename(mine.with_name("01_dh-mine.ipynb"))
+    assert worklab.prepare(course, work) == ["copied exercises/01_dh.ipynb into work/exercises/"]
+    assert "# new" in mine.read_text() and "return 1" in (work / "exercises" / "01_dh-mine.ipynb").read_text()
+    assert worklab.prepare(course, work) == []
+    assert not list(work.rglob("*.part"))
+
+
+def test_the_working_folder_is_ignored_by_git():
+    out = subprocess.run(["git", "check-ignore", "-q", "work/notebooks/00_introduction.ipynb"], cwd=ROOT)
+    assert out.returncode == 0, "make lab's working folder work/ must be ignored by git"
+
+
+def _git_state():
+    """What git sees of the project's files: the status and the contents of every changed or new file."""
+    status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=all"], cwd=ROOT,
+                            capture_output=True, text=True, check=True).stdout
+    files = {}
+    for line in status.splitlines():
+        p = ROOT / line[3:].strip('"')
+        files[line[3:]] = p.read_bytes() if p.is_file() else None
+    return status, files
+
+
+# Every chapter and exercise is opened and saved (what a student's lab does to a file it opens); every
+# exercise and the chapters below are also run whole and saved. The chapters left out of the run (01,
+# 04, 05, 07, 09, 10, 11: many 3D views or long animations, minutes each in a software-rendered
+# Chromium) run under nbval and in the browser tests above; what the lab saves from them goes to the
+# same working folder as the rest, which is what this test holds.
+LAB_OPEN = [f"{folder}/{p.name}" for folder in ("exercises", "notebooks") for p in sorted((ROOT / folder).glob("*.ipynb"))]
+LAB_RUN = [p for p in LAB_OPEN if p.startswith("exercises/")] + [
+    f"notebooks/{n}" for n in ("00_introduction.ipynb", "02_forward_kinematics.ipynb",
+                               "03_inverse_kinematics_2r.ipynb", "06_trajectories.ipynb", "08_krl_generation.ipynb")]
+
+
+def save(page):
+    page.eval(f"{APP}.commands.execute('docmanager:save').then(() => true)")
+    page.wait_for(f"!{NB}.context.model.dirty", timeout=60)
+
+
+@pytest.mark.browser
+def test_a_lab_run_of_every_chapter_and_exercise_leaves_git_status_clean(tmp_path):
+    """make lab's own two steps (the working folder, then JupyterLab on it) in a real lab: every
+    chapter and exercise opened and saved (the copy holds what the committed file holds: it
+    already carries the metadata the lab writes on open), the exercises and a set of chapters run and saved;
+    the project's files, as git sees them, are what they were, and the work is in the working folder."""
+    import json
+    import shlex
+
+    import nbformat
+
+    if not browser.available():
+        pytest.fail(f"{browser.CHROMIUM} is missing: install Debian's chromium (the browser checks need it)")
+    work = tmp_path / "work"
+    port = browser.free_port()
+    lines = subprocess.run(["make", "-s", "-n", "-C", str(ROOT), "lab", f"PORT={port}", f"WORK={work}"],
+                           capture_output=True, text=True, check=True).stdout.splitlines()
+    prepare = next(l for l in lines if "kr5lib.lab" in l)
+    jupyter = next(l for l in lines if " lab " in l and "jupyter" in l)
+    assert f"--ServerApp.root_dir={work}" in jupyter, jupyter
+    before = _git_state()
+    subprocess.run(shlex.split(prepare), cwd=ROOT, check=True, capture_output=True, text=True)
+    argv = shlex.split(jupyter)
+    argv[0] = str(ROOT / argv[0])
+    rewritten = []
+    with browser.jupyterlab_server(argv=argv) as server:
+        with browser.chromium(server.url("/")) as page:
+            page.ws.settimeout(300)              # a page busy drawing answers late on a loaded machine
+            browser.wait_for_notebook(page)
+            for path in LAB_OPEN:
+                open_notebook(page, path)
+                save(page)
+                if nbformat.reads((work / path).read_text(), 4) != nbformat.reads((ROOT / path).read_text(), 4):
+                    rewritten.append(path)
+                page.eval(f"{APP}.commands.execute('application:close-all').then(() => true)")
+            for path in LAB_RUN:
+                open_notebook(page, path)
+                run_all(page, timeout=600)
+                save(page)
+                page.eval(f"{APP}.commands.execute('application:close-all').then(() => true)")
+    assert rewritten == [], f"opened and saved in the lab, these differ from the committed files: {rewritten}"
+    assert _git_state() == before, "the lab run changed files of the project"
+    for path in LAB_RUN:
+        saved = json.loads((work / path).read_text())
+        assert any(c.get("outputs") for c in saved["cells"]), f"{path}: the lab saved no outputs into the working copy"
