@@ -154,7 +154,9 @@ def test_graded_messages_do_not_show_the_expected_answer(monkeypatch):
     monkeypatch.setattr(core, "_SECRET", 1)
     with pytest.raises(core.Mismatch) as e:
         core.expect_close("f()", expected + [[0.5, 0], [0, 0]], expected)
-    assert "1.2345" not in str(e.value) and "off by 0.5" in str(e.value) and "[0, 0]" in str(e.value)
+    # where, not by how much: got and the offset would give the expected value back
+    assert "1.2345" not in str(e.value) and "0.5" not in str(e.value.args[0].split(";")[0]) and "[0, 0]" in str(e.value)
+    assert "off by more than the tolerance" in str(e.value)
     with pytest.raises(core.Mismatch) as e:
         core.expect_text("fold(3)", "PTP P3 Vel=12 %", "PTP P3 Vel=99 %")
     assert "99" not in str(e.value) and "column 12" in str(e.value)

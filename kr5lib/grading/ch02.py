@@ -9,7 +9,8 @@ Expected values from :mod:`kr5lib.kuka` and :mod:`kr5lib.dh`.
 import numpy as np
 
 from kr5lib import dh, kuka
-from kr5lib.grading.core import Mismatch, case_rng, expect_close, show, task
+from kr5lib.grading.core import Mismatch, case_rng, expect_close, graded, show, task
+from kr5lib.grading.hints import angle_slips, expect_close_or_slip, length_slips, name_slip
 
 
 def _axes_cases(n, seed):
@@ -21,7 +22,9 @@ def _axes_cases(n, seed):
 @task("02.kuka_to_dh", points=1, title="controller axis angles to DH joint angles, Table 4.2")
 def _check_kuka_to_dh(answer):
     for axes in _axes_cases(3, 201):
-        expect_close(f"kuka_to_dh({axes})", answer(list(axes)), np.degrees(kuka.axes_to_dh(axes)), atol=1e-9)
+        expected = np.degrees(kuka.axes_to_dh(axes))
+        expect_close_or_slip(f"kuka_to_dh({axes})", answer(list(axes)), expected, 1e-9,
+                             angle_slips(expected, what="these DH angles"))
 
 
 @task("02.flange_position", points=2, title="the flange position X, Y, Z of the KR 5 arc, eq. 2.1 and Table 4.2")
@@ -36,6 +39,9 @@ def _check_flange_position(answer):
             if np.shape(got) == (3,) and np.allclose(np.asarray(got, float), literal, atol=1e-3):
                 raise Mismatch(f"{e}: that is where seed Table 2.1 as printed (alpha5 = +90 deg) puts the flange; "
                                "compare with the controller's HOME pose (X 915 mm)") from None
+            slip = name_slip(got, length_slips(expected, what="X, Y and Z"), 1e-6)
+            if slip:
+                raise Mismatch(f"{e}: {slip}") from None
             raise
 
 
@@ -48,5 +54,7 @@ def _check_abc_angles(answer):
         R = kuka.abc_to_matrix(angles)
         expected = kuka.matrix_to_abc(R)
         got = answer(R.copy())
-        expect_close(f"abc_angles(R) for R = Rz({angles[0]:g}) Ry({angles[1]:g}) Rx({angles[2]:g}) =\n{show(R)}\n",
-                     got, expected, atol=1e-6, period=360.0)
+        # when graded, R alone: the angles it is made of are the answer
+        made = "" if graded() else f" = Rz({angles[0]:g}) Ry({angles[1]:g}) Rx({angles[2]:g})"
+        expect_close_or_slip(f"abc_angles(R) for R{made} =\n{show(R)}\n",
+                             got, expected, 1e-6, angle_slips(expected, what="A, B and C"), period=360.0)

@@ -10,6 +10,7 @@ import numpy as np
 
 from kr5lib import ik
 from kr5lib.grading.core import Mismatch, case_rng, graded, show, task
+from kr5lib.grading.hints import angle_slips, name_slip
 
 _L = [(1.0, 0.6), (0.5, 0.5), (0.6, 1.0)]
 
@@ -29,16 +30,20 @@ def _same_rows(call, got, expected, atol):
     try:
         g = np.asarray(got, dtype=float)
     except (TypeError, ValueError):
-        raise Mismatch(f"{call} should be {show(expected)}, got {got!r}") from None
+        what = "numbers" if graded() else show(expected)
+        raise Mismatch(f"{call} should be {what}, got {got!r}") from None
     if g.shape != expected.shape:
         raise Mismatch(f"{call} should have the shape {expected.shape}, got the shape {g.shape}: {show(g)}")
     for order in (g, g[::-1]):
         d = (order - expected + np.pi) % (2 * np.pi) - np.pi
         if np.all(np.abs(d) <= atol):
             return
+    slips = angle_slips(expected, unit="rad", what="the angles")
+    slip = name_slip(g, slips, 1e-6) or name_slip(g[::-1], slips, 1e-6)
+    why = f": {slip}" if slip else ""
     if graded():
-        raise Mismatch(f"{call} is wrong (in either order), got {show(g)}")
-    raise Mismatch(f"{call} should be (in either order) {show(expected)}, got {show(g)}")
+        raise Mismatch(f"{call} is wrong (in either order), got {show(g)}{why}")
+    raise Mismatch(f"{call} should be (in either order) {show(expected)}, got {show(g)}{why}")
 
 
 @task("03.elbow_angles", points=1, title="both elbow angles theta2 of eq. 4.3")

@@ -13,6 +13,7 @@ import numpy as np
 
 from kr5lib import dh, ik, kuka
 from kr5lib.grading.core import Mismatch, case_rng, expect_close, graded, show, task
+from kr5lib.grading.hints import angle_slips, cos_of_degrees, expect_close_or_slip, name_slip
 
 
 def _poses(n, seed):
@@ -25,7 +26,8 @@ def _poses(n, seed):
 def _check_rotation_abc(answer):
     rng = case_rng(401)
     for a, b, c in [(0.0, 0.0, 0.0), (90.0, 0.0, 0.0), (0.0, 90.0, 0.0)] + rng.uniform(-180, 180, (3, 3)).round(1).tolist():
-        expect_close(f"rotation_abc({a:g}, {b:g}, {c:g})", answer(a, b, c), kuka.abc_to_matrix([a, b, c]), atol=1e-9)
+        expect_close_or_slip(f"rotation_abc({a:g}, {b:g}, {c:g})", answer(a, b, c), kuka.abc_to_matrix([a, b, c]),
+                             1e-9, cos_of_degrees(lambda *abc: kuka.abc_to_matrix(abc), (a, b, c), what="A, B and C"))
 
 
 @task("04.wrist_centre", points=2, title="the wrist centre of a flange pose, eq. 4.8 for the KUKA flange")
@@ -184,6 +186,9 @@ def _check_arm_angles(answer):
                 if (s, e) != (shoulder, elbow) and _same_angles(got, other, 1e-6):
                     raise Mismatch(f"{call} {_should(expected)}got {show(got)}: that is the branch "
                                    f"shoulder={s}, elbow={e}; check the signs that pick the branch")
+        slip = name_slip(got, angle_slips(expected, what="theta1, theta2 and theta3"), 1e-6)
+        if slip:
+            raise Mismatch(f"{call} {_should(expected)}got {show(got)}: {slip}")
         raise Mismatch(f"{call} {_should(expected)}got {show(got)}; does your 2R arm start at the A2 "
                        "axis (180 mm out, 400 mm up) and reach the wrist centre with the 120 mm forearm offset?")
 

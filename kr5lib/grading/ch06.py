@@ -12,6 +12,7 @@ import numpy as np
 from kr5lib import kuka
 from kr5lib import trajectory as tr
 from kr5lib.grading.core import Mismatch, case_rng, expect_close, graded, show, task
+from kr5lib.grading.hints import angle_slips, expect_close_or_slip, speed_slips
 
 
 def _pair(call, got, n=2):
@@ -33,8 +34,9 @@ def _check_cycloid(answer):
         call = f"cycloid({q0:g}, {qf:g}, {T:g}, np.linspace(0, {T:g}, 7))"
         got = _pair(call, answer(q0, qf, T, t))
         ref = tr.cycloid(q0, qf, T, t)
-        expect_close(call + "[0] (the angle)", got[0], ref.q, atol=1e-6)
-        expect_close(call + "[1] (the velocity)", got[1], ref.qd, atol=1e-6)
+        expect_close_or_slip(call + "[0] (the angle, deg)", got[0], ref.q, 1e-6, angle_slips(ref.q, what="the angles"))
+        expect_close_or_slip(call + "[1] (the velocity, deg/s)", got[1], ref.qd, 1e-6,
+                             speed_slips(ref.qd, what="the velocities"))
 
 
 @task("06.trapezoid_timing", points=2,

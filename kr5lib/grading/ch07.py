@@ -15,6 +15,7 @@ import numpy as np
 
 from kr5lib import calibration, cell, kuka, trajectory
 from kr5lib.grading.core import Mismatch, case_rng, expect_close, graded, show, task
+from kr5lib.grading.hints import angle_slips, expect_close_or_slip, length_slips, name_slip, speed_slips
 
 
 def _cycloid_cases(seed):
@@ -55,8 +56,8 @@ def _check_tcp_trace(answer):
     for n in (1, 5, 40):
         axes = rng.uniform(kuka.LIMITS[:, 0], kuka.LIMITS[:, 1], (n, 6)).round(2)
         expected = kuka.forward(axes)[:, :3]
-        expect_close(f"tcp_trace(axes of shape {axes.shape}) for axes[0] = {axes[0].tolist()}",
-                     answer(axes.copy()), expected, atol=1e-6)
+        expect_close_or_slip(f"tcp_trace(axes of shape {axes.shape}) for axes[0] = {axes[0].tolist()}",
+                             answer(axes.copy()), expected, 1e-6, length_slips(expected, what="the positions"))
 
 
 @task("07.path_length", points=1, title="the length of a sampled TCP path")
@@ -115,8 +116,18 @@ def _check_peak_speed_percent(answer):
         qd = trajectory.cycloid(kuka.HOME, target, T, t).qd          # the exact velocities
         expected = np.abs(qd).max(axis=0) / kuka.VMAX * 100.0
         got = answer(t.copy(), q.copy())
-        expect_close(f"peak_speed_percent(t, axes) for a {T:g} s cycloid from HOME to {target.tolist()}",
-                     got, expected, atol=0.01 * np.maximum(expected, 1.0))
+        slips = [(expected / 100.0, "these are fractions of the maximum speeds; the task asks for percent (x 100)"),
+                 *[(v * 100.0 / kuka.VMAX, f"{w}: VMAX of Table 4.1 is in deg/s")
+                   for v, w in speed_slips(expected * kuka.VMAX / 100.0, what="the speeds you divided by VMAX")]]
+        expect_close_or_slip(f"peak_speed_percent(t, axes) for a {T:g} s cycloid from HOME to {target.tolist()}",
+                             got, expected, 0.01 * np.maximum(expected, 1.0), slips)
+
+
+def _lin_reference(p0, p1, vel, acc, t):
+    """The TCP (mm) on the LIN from p0 to p1 (mm) at the times t, with $VEL.CP vel (m/s) and $ACC.CP acc (m/s^2)."""
+    length = float(np.linalg.norm(np.subtract(p1, p0)))
+    s, _ = trajectory.cp_time_law(length, t, vel, acc)
+    return trajectory.lin(np.r_[p0, 0, 90, 0], np.r_[p1, 0, 90, 0], s)[:, :3, 3]
 
 
 @task("07.lin_position", points=2, title="the TCP on a LIN at given times: a trapezoid in the path length")
@@ -133,11 +144,29 @@ def _check_lin_position(answer):
         length = float(np.linalg.norm(np.subtract(p1, p0)))
         duration = trajectory.cp_time_law(length, [0.0], vel, acc)[1]
         t = np.linspace(0.0, 1.2 * duration, 13)                  # a little beyond the end
-        s, _ = trajectory.cp_time_law(length, t, vel, acc)
-        expected = trajectory.lin(np.r_[p0, 0, 90, 0], np.r_[p1, 0, 90, 0], s)[:, :3, 3]
+        expected = _lin_reference(p0, p1, vel, acc, t)
         got = answer(np.array(p0), np.array(p1), vel, acc, t.copy())
-        expect_close(f"lin_position({p0}, {p1}, vel_m_s={vel:g}, acc_m_s2={acc:g}, t=np.linspace(0, {t[-1]:.4g}, 13))",
-                     got, expected, atol=1e-6)
+        call = f"lin_position({p0}, {p1}, vel_m_s={vel:g}, acc_m_s2={acc:g}, t=np.linspace(0, {t[-1]:.4g}, 13))"
+        slips = length_slips(expected, what="the positions") + [
+            (_lin_reference(p0, p1, vel / 1000.0, acc / 1000.0, t),
+             "vel_m_s and acc_m_s2 went in as mm/s and mm/s^2; they are m/s and m/s^2, and the points are in mm "
+             "(multiply them by 1000)"),
+            (_lin_reference(p0, p1, vel * 1000.0, acc * 1000.0, t),
+             "the speed and acceleration were scaled by 1000 too many: vel_m_s and acc_m_s2 are m/s and m/s^2, "
+             "and the points in mm")]
+        slip = name_slip(got, slips, 1e-6)
+        try:
+            g = np.asarray(got, dtype=float)
+        except (TypeError, ValueError):
+            g = None
+        if g is None or g.shape != expected.shape:
+            expect_close(call, got, expected, atol=1e-6)        # says what came back
+        # one sample at a time, so that the message names the first wrong one in full
+        for k in range(len(t)):
+            try:
+                expect_close(f"{call}[{k}] (the TCP at t = {t[k]:.4g} s, mm)", g[k], expected[k], atol=1e-6)
+            except Mismatch as e:
+                raise Mismatch(f"{e}: {slip}" if slip else str(e)) from None
 
 
 @task("07.circle_through", points=2, title="the circle of a CIRC: centre, radius and the angle swept")
@@ -161,8 +190,8 @@ def _check_circle_through(answer):
         expect_close(call + "[0] (the centre, mm)", got[0], c.centre, atol=1e-6)
         expect_close(call + "[1] (the radius, mm)", got[1], c.radius, atol=1e-6)
         try:
-            expect_close(call + "[2] (the angle swept from the start through the auxiliary point to the end, deg)",
-                         got[2], np.degrees(c.angle), atol=1e-6)
+            expect_close_or_slip(call + "[2] (the angle swept from the start through the auxiliary point to the end, deg)",
+                                 got[2], np.degrees(c.angle), 1e-6, angle_slips(np.degrees(c.angle), what="the angle"))
         except Mismatch as e:
             if np.ndim(got[2]) == 0 and abs(float(got[2]) - (360.0 - np.degrees(c.angle))) < 1e-6:
                 raise Mismatch(f"{e}: that is the other way round the circle, the arc that does not pass "
@@ -290,5 +319,6 @@ def _check_base_3point(answer):
         if not np.all(np.abs(Rg - Re) <= 1e-6):
             axes = [name for c, name in enumerate("xyz") if not np.allclose(Rg[:, c], Re[:, c], atol=1e-6)]
             should = "" if graded() else f"; they should be {show(expected[3:])}"
+            slip = name_slip(g[3:], angle_slips(expected[3:], what="A, B and C"), 1e-6)
             raise Mismatch(f"{call}: the angles A, B, C {show(g[3:])} (deg) turn the base's "
-                           f"{' and '.join(axes)} axis wrong{should}")
+                           f"{' and '.join(axes)} axis wrong{should}" + (f": {slip}" if slip else ""))

@@ -156,9 +156,12 @@ def expect_close(call: str, got, expected, atol: float = 1e-6, period: float | N
     if graded():
         worst = np.unravel_index(int(np.argmax(off)), off.shape) if off.ndim else ()
         at = f" at index {list(map(int, worst))}" if off.ndim else ""
+        # where and how many, not by how much: got and an offset would give the expected value away
         how = ("is NaN where a number belongs, or a number where NaN belongs" if np.isinf(off[worst])
-               else f"is off by {float(off[worst]):.4g} (the tolerance is {atol:g})")
-        raise Mismatch(f"{call} {how}{at}; got {show(g)}" if g.ndim < 2 else f"{call} {how}{at}; got\n{show(g)}")
+               else f"is wrong (off by more than the tolerance {atol:g})")
+        many = f" and {int((off > atol).sum()) - 1} more of its {off.size} entries" if (off > atol).sum() > 1 else ""
+        raise Mismatch(f"{call} {how}{at}{many}; got {show(g)}" if g.ndim < 2
+                       else f"{call} {how}{at}{many}; got\n{show(g)}")
     if exp.ndim >= 2:
         raise Mismatch(f"{call} should be\n{show(exp)}\ngot\n{show(g)}")
     raise Mismatch(f"{call} should be {show(exp)}, got {show(g)}")
