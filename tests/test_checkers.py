@@ -484,3 +484,177 @@ def test_the_graded_cases_differ_from_the_self_check_cases(monkeypatch):
         monkeypatch.setattr(core, "_SECRET", secret)
         seen.append(ch04._poses(2, 402)[1])
     assert seen[0] != seen[1] != seen[2]
+
+
+# --- hints that name the slip ----------------------------------------------------------------------------
+from kr5lib.grading import hints  # noqa: E402
+
+
+def _scaled(task_id, factor, index=None):
+    """The solution's answer with a unit slip: every number (or item `index` of a tuple) times factor."""
+    def f(*a):
+        out = solution(task_id)(*a)
+        if index is None:
+            return np.asarray(out, float) * factor
+        return tuple(np.asarray(v, float) * factor if i == index else v for i, v in enumerate(out))
+    return f
+
+
+DEG = np.pi / 180.0
+HINTS = [
+    ("02.kuka_to_dh", "radians", _scaled("02.kuka_to_dh", DEG), "are in radians; the task asks for degrees"),
+    ("02.flange_position", "metres", _scaled("02.flange_position", 1e-3), "are in m; the task asks for mm"),
+    ("02.abc_angles", "radians", _scaled("02.abc_angles", DEG), "are in radians; the task asks for degrees"),
+    ("03.elbow_angles", "degrees", _scaled("03.elbow_angles", 1 / DEG), "are in degrees; the task asks for radians"),
+    ("03.two_r_ik", "degrees", _scaled("03.two_r_ik", 1 / DEG), "are in degrees; the task asks for radians"),
+    ("04.rotation_abc", "degrees fed to cos", NEAR_MISSES["04.rotation_abc"]["radians"],
+     "went into cos and sin in degrees"),
+    ("04.arm_angles", "radians", _scaled("04.arm_angles", DEG), "theta1, theta2 and theta3 are in radians"),
+    ("06.cycloid", "the angle in radians", _scaled("06.cycloid", DEG, index=0), "are in radians"),
+    ("06.cycloid", "rad/s where deg/s", _scaled("06.cycloid", DEG, index=1), "are in rad/s; the task asks for deg/s"),
+    ("07.tcp_trace", "metres", _scaled("07.tcp_trace", 1e-3), "are in m; the task asks for mm"),
+    ("07.peak_speed_percent", "a fraction", NEAR_MISSES["07.peak_speed_percent"]["a fraction"], "fractions"),
+    ("07.peak_speed_percent", "rad/s over VMAX", _scaled("07.peak_speed_percent", DEG), "rad/s"),
+    ("07.lin_position", "mm/s taken for m/s", NEAR_MISSES["07.lin_position"]["mm/s taken for m/s"],
+     "went in as mm/s and mm/s^2"),
+    ("07.lin_position", "m/s scaled twice", lambda p0, p1, v, a, t: solution("07.lin_position")(p0, p1, v * 1000,
+                                                                                                 a * 1000, t),
+     "scaled by 1000 too many"),
+    ("07.lin_position", "metres", _scaled("07.lin_position", 1e-3), "are in m; the task asks for mm"),
+    ("07.circle_through", "radians", NEAR_MISSES["07.circle_through"]["radians"], "is in radians"),
+    ("07.base_3point", "A, B, C in radians", NEAR_MISSES["07.base_3point"]["A, B, C in radians"], "are in radians"),
+]
+
+
+@pytest.mark.parametrize("task_id, kind, answer, words", HINTS, ids=[f"{h[0]}-{h[1]}" for h in HINTS])
+def test_a_unit_slip_is_named(task_id, kind, answer, words, secret):
+    msg = _rejects(task_id, answer)
+    assert words in msg, msg
+    assert not msg.endswith("..."), f"the message is cut: {msg}"
+
+
+def test_a_jacobian_column_built_from_the_next_frame_is_named():
+    """Chapter 05's slip on arrays: column i of the Jacobian takes z_i and o_i (frame i, before joint
+    i + 1 turns); built from frame i + 1 (or i - 1) it is named, the right one is not."""
+    theta = np.radians([10.0, -80.0, 100.0, 20.0, 40.0, 30.0])
+    frames = [np.eye(4)]
+    for k in range(6):
+        frames.append(frames[-1] @ dh.dh_transform(theta[k], dh.KR5_ARC.b[k], dh.KR5_ARC.a[k], dh.KR5_ARC.alpha[k]))
+    p = frames[-1][:3, 3]
+
+    def column(j):
+        z, o = frames[j][:3, 2], frames[j][:3, 3]
+        return np.r_[np.cross(z, p - o), z]
+
+    for i in range(1, 5):
+        slips = hints.frame_slips({j: column(j) for j in (i - 1, i, i + 1)}, right=i)
+        assert hints.name_slip(column(i), slips, 1e-9) is None
+        said = hints.name_slip(column(i + 1), slips, 1e-9)
+        assert said and f"built from frame {i + 1}" in said and f"frame {i}" in said, said
+        assert f"built from frame {i - 1}" in hints.name_slip(column(i - 1), slips, 1e-9)
+
+
+# --- no graded message gives the expected value away ------------------------------------------------------
+# Each near miss of chapters 01-04, 06-09 and 11 is graded; the case it failed on is the last call the
+# checker made, and the right answer to that call (the solution's) must not be readable in the message in
+# any of the ways a number or a line is printed, unless the wrong answer returned that very value too.
+
+LEAK_CHAPTERS = ("01", "02", "03", "04", "06", "07", "08", "09", "11")
+
+
+def _numbers(value):
+    if isinstance(value, str):
+        return []
+    if isinstance(value, dict):
+        return [x for v in value.values() for x in _numbers(v)]
+    if isinstance(value, (list, tuple)) and value and any(isinstance(v, (str, list, tuple, np.ndarray, dict)) for v in value):
+        return [x for v in value for x in _numbers(v)]
+    try:
+        return [float(x) for x in np.ravel(np.asarray(value, dtype=float))]
+    except (TypeError, ValueError):
+        return []
+
+
+def _lines(value):
+    if isinstance(value, str):
+        return value.splitlines()
+    if isinstance(value, (list, tuple)):
+        return [line for v in value for line in _lines(v)]
+    return []
+
+
+def _printed(x):
+    """The ways a number is printed in a message: fixed to 2-6 places, 4-6 significant digits, numpy's."""
+    forms = {f"{x:.{n}f}" for n in (2, 3, 4, 5, 6)} | {f"{x:.{n}g}" for n in (4, 5, 6)}
+    forms |= {f.rstrip("0") for f in forms if "." in f}
+    return {f for f in forms if sum(ch.isdigit() for ch in f) >= 4 and f.strip("-0.")}
+
+
+def leaked(message, args, got, expected):
+    """The printed forms of the expected value found in the message (none of them the answer's own, or the input's)."""
+    mine = _numbers(got) + _numbers(args)
+    printed_mine = set().union(*(_printed(abs(y)) for y in mine)) if mine else set()
+    tokens = {t.lstrip("-") for t in re.findall(r"-?\d+(?:\.\d*)?(?:e[-+]?\d+)?", message)}
+    tokens |= {t.rstrip("0") for t in tokens if "." in t}
+    shown = set()
+    exp, own = _numbers(expected), _numbers(got)
+    # the expected values, and how far off the answer is (with the answer, the offset gives them back)
+    offsets = [abs(y - x) for x, y in zip(exp, own)] if len(exp) == len(own) else []
+    for x in exp + offsets:
+        if any(abs(x - y) <= 1e-9 * max(1.0, abs(x)) for y in mine):
+            continue
+        shown |= {f for f in _printed(abs(x)) - printed_mine if f in tokens}
+    mine_lines = set(_lines(got)) | set(_lines(args))
+    shown |= {line for line in _lines(expected) if line.strip() and line not in mine_lines and line in message}
+    return sorted(shown)
+
+
+def test_the_leak_finder_finds_an_expected_value_and_an_offset():
+    expected, got = np.array([2.4577, -0.5659]), np.array([2.0, -0.5659])
+    assert leaked("f(1) should be [ 2.4577 -0.5659], got [ 2. -0.5659]", (1,), got, expected) == ["2.4577"]
+    assert leaked("f(1) is off by 0.4577 at index [0]; got [ 2. -0.5659]", (1,), got, expected) == ["0.4577"]
+    assert leaked("f(1) is wrong at index [0]; got [ 2. -0.5659]", (1,), got, expected) == []
+
+
+def _last_call(answer):
+    import copy
+
+    seen = {}
+
+    def recorder(*args):
+        seen["args"] = copy.deepcopy(args)
+        return answer(*args)
+    return recorder, seen
+
+
+LEAK_CASES = [(t, k) for t in sorted(NEAR_MISSES) if t[:2] in LEAK_CHAPTERS for k in NEAR_MISSES[t]] + \
+             [(h[0], "hint: " + h[1]) for h in HINTS]
+
+
+def _wrong(task_id, kind):
+    return dict((f"hint: {h[1]}", h[2]) for h in HINTS if h[0] == task_id).get(kind) or NEAR_MISSES[task_id][kind]
+
+
+@pytest.mark.parametrize("task_id, kind", LEAK_CASES)
+def test_a_graded_message_does_not_show_the_expected_value(task_id, kind, monkeypatch):
+    import copy
+
+    monkeypatch.setattr(core, "_SECRET", 424242)
+    answer, seen = _last_call(_wrong(task_id, kind))
+    message = _rejects(task_id, answer)
+    args = seen["args"]
+    got = _wrong(task_id, kind)(*copy.deepcopy(args))
+    expected = solution(task_id)(*copy.deepcopy(args))
+    found = leaked(message, args, got, expected)
+    assert found == [], f"the graded message shows {found} of the expected answer: {message}"
+    if task_id[:2] in MY_MESSAGES:
+        assert not message.endswith("..."), f"the message is cut: {message}"
+
+
+MY_MESSAGES = ("01", "02", "03", "04", "06", "07")
+
+
+@pytest.mark.parametrize("task_id, kind", [c for c in LEAK_CASES if c[0][:2] in MY_MESSAGES])
+def test_a_self_check_message_is_not_cut_in_the_middle(task_id, kind):
+    message = _rejects(task_id, _wrong(task_id, kind))
+    assert not message.endswith("..."), f"the message is cut: {message}"

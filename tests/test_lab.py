@@ -382,14 +382,13 @@ def _git_state():
 
 
 # Every chapter and exercise is opened and saved (what a student's lab does to a file it opens); every
-# exercise and the chapters below are also run whole and saved. The chapters left out of the run (01,
-# 04, 05, 07, 09, 10, 11: many 3D views or long animations, minutes each in a software-rendered
-# Chromium) run under nbval and in the browser tests above; what the lab saves from them goes to the
-# same working folder as the rest, which is what this test holds.
+# exercise and the chapters below (a 3D view, sympy, figures) are also run whole and saved. The other
+# chapters (3D views, animations and figures, up to minutes each in a software-rendered Chromium)
+# run under nbval and in the browser tests above; what the lab saves from them goes to the same
+# working folder as the rest, which is what this test holds.
 LAB_OPEN = [f"{folder}/{p.name}" for folder in ("exercises", "notebooks") for p in sorted((ROOT / folder).glob("*.ipynb"))]
 LAB_RUN = [p for p in LAB_OPEN if p.startswith("exercises/")] + [
-    f"notebooks/{n}" for n in ("00_introduction.ipynb", "02_forward_kinematics.ipynb",
-                               "03_inverse_kinematics_2r.ipynb", "06_trajectories.ipynb", "08_krl_generation.ipynb")]
+    f"notebooks/{n}" for n in ("00_introduction.ipynb", "03_inverse_kinematics_2r.ipynb", "06_trajectories.ipynb")]
 
 
 def save(page):

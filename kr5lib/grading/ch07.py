@@ -120,7 +120,7 @@ def _check_peak_speed_percent(answer):
                  *[(v * 100.0 / kuka.VMAX, f"{w}: VMAX of Table 4.1 is in deg/s")
                    for v, w in speed_slips(expected * kuka.VMAX / 100.0, what="the speeds you divided by VMAX")]]
         expect_close_or_slip(f"peak_speed_percent(t, axes) for a {T:g} s cycloid from HOME to {target.tolist()}",
-                             got, expected, 0.01 * np.maximum(expected, 1.0), slips)
+                             got, expected, 0.01 * np.maximum(expected, 1.0), slips, slip_atol=1e-6, slip_rtol=0.01)
 
 
 def _lin_reference(p0, p1, vel, acc, t):
@@ -191,7 +191,7 @@ def _check_circle_through(answer):
         expect_close(call + "[1] (the radius, mm)", got[1], c.radius, atol=1e-6)
         try:
             expect_close_or_slip(call + "[2] (the angle swept from the start through the auxiliary point to the end, deg)",
-                                 got[2], np.degrees(c.angle), 1e-6, angle_slips(np.degrees(c.angle), what="the angle"))
+                                 got[2], np.degrees(c.angle), 1e-6, angle_slips(np.degrees(c.angle), what="the angle", are="is"))
         except Mismatch as e:
             if np.ndim(got[2]) == 0 and abs(float(got[2]) - (360.0 - np.degrees(c.angle))) < 1e-6:
                 raise Mismatch(f"{e}: that is the other way round the circle, the arc that does not pass "

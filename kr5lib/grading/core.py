@@ -158,7 +158,8 @@ def expect_close(call: str, got, expected, atol: float = 1e-6, period: float | N
         at = f" at index {list(map(int, worst))}" if off.ndim else ""
         # where and how many, not by how much: got and an offset would give the expected value away
         how = ("is NaN where a number belongs, or a number where NaN belongs" if np.isinf(off[worst])
-               else f"is wrong (off by more than the tolerance {atol:g})")
+               else f"is wrong (off by more than the tolerance {atol:g})" if np.ndim(atol) == 0
+               else "is wrong (off by more than its tolerance)")
         many = f" and {int((off > atol).sum()) - 1} more of its {off.size} entries" if (off > atol).sum() > 1 else ""
         raise Mismatch(f"{call} {how}{at}{many}; got {show(g)}" if g.ndim < 2
                        else f"{call} {how}{at}{many}; got\n{show(g)}")

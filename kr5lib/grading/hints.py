@@ -23,45 +23,45 @@ __all__ = ["name_slip", "angle_slips", "speed_slips", "length_slips", "cos_of_de
            "frame_slips", "expect_close_or_slip"]
 
 
-def _matches(got, value, atol) -> bool:
+def _matches(got, value, atol, rtol) -> bool:
     try:
         g, v = np.asarray(got, dtype=float), np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         return False
-    return g.shape == v.shape and bool(np.all(np.isfinite(g))) and bool(np.allclose(g, v, rtol=1e-9, atol=atol))
+    return g.shape == v.shape and bool(np.all(np.isfinite(g))) and bool(np.allclose(g, v, rtol=rtol, atol=atol))
 
 
-def name_slip(got, slips, atol: float) -> str | None:
+def name_slip(got, slips, atol, rtol: float = 1e-9) -> str | None:
     """The sentence of the first slip (value, sentence) whose value the answer ``got`` matches
-    within ``atol`` (scaled like the value for a unit slip), or None."""
+    within ``atol`` + ``rtol`` times the value, or None."""
     for value, sentence in slips:
-        if _matches(got, value, atol):
+        if _matches(got, value, atol, rtol):
             return sentence
     return None
 
 
-def angle_slips(expected, unit: str = "deg", what: str = "these angles"):
+def angle_slips(expected, unit: str = "deg", what: str = "these angles", are: str = "are"):
     """Degrees for radians and radians for degrees, for an answer whose right unit is ``unit``."""
     exp = np.asarray(expected, dtype=float)
     if unit == "deg":
-        return [(np.radians(exp), f"{what} are in radians; the task asks for degrees (np.degrees converts them)")]
-    return [(np.degrees(exp), f"{what} are in degrees; the task asks for radians (np.radians converts them)")]
+        return [(np.radians(exp), f"{what} {are} in radians; the task asks for degrees (np.degrees converts them)")]
+    return [(np.degrees(exp), f"{what} {are} in degrees; the task asks for radians (np.radians converts them)")]
 
 
-def speed_slips(expected, unit: str = "deg/s", what: str = "these speeds"):
+def speed_slips(expected, unit: str = "deg/s", what: str = "these speeds", are: str = "are"):
     """rad/s for deg/s and deg/s for rad/s."""
     exp = np.asarray(expected, dtype=float)
     if unit == "deg/s":
-        return [(np.radians(exp), f"{what} are in rad/s; the task asks for deg/s (multiply by 180 / pi)")]
-    return [(np.degrees(exp), f"{what} are in deg/s; the task asks for rad/s (multiply by pi / 180)")]
+        return [(np.radians(exp), f"{what} {are} in rad/s; the task asks for deg/s (multiply by 180 / pi)")]
+    return [(np.degrees(exp), f"{what} {are} in deg/s; the task asks for rad/s (multiply by pi / 180)")]
 
 
-def length_slips(expected, unit: str = "mm", what: str = "these lengths"):
+def length_slips(expected, unit: str = "mm", what: str = "these lengths", are: str = "are"):
     """m for mm and mm for m."""
     exp = np.asarray(expected, dtype=float)
     if unit == "mm":
-        return [(exp / 1000.0, f"{what} are in m; the task asks for mm (1 m = 1000 mm)")]
-    return [(exp * 1000.0, f"{what} are in mm; the task asks for m (1 m = 1000 mm)")]
+        return [(exp / 1000.0, f"{what} {are} in m; the task asks for mm (1 m = 1000 mm)")]
+    return [(exp * 1000.0, f"{what} {are} in mm; the task asks for m (1 m = 1000 mm)")]
 
 
 def cos_of_degrees(reference, angles_deg, *rest, what: str = "the angles"):
@@ -85,12 +85,14 @@ def frame_slips(columns_by_frame: dict, right: int, what: str = "this column"):
     return out
 
 
-def expect_close_or_slip(call: str, got, expected, atol: float, slips, period: float | None = None) -> None:
-    """:func:`~kr5lib.grading.core.expect_close`, and when the answer is wrong, the slip it shows named."""
+def expect_close_or_slip(call: str, got, expected, atol, slips, period: float | None = None,
+                         slip_atol=None, slip_rtol: float = 1e-9) -> None:
+    """:func:`~kr5lib.grading.core.expect_close`, and when the answer is wrong, the slip it shows named
+    (a slip matched within ``slip_atol``, by default ``atol``, and ``slip_rtol``)."""
     try:
         expect_close(call, got, expected, atol=atol, period=period)
     except Mismatch as e:
-        why = name_slip(got, slips, atol)
+        why = name_slip(got, slips, atol if slip_atol is None else slip_atol, slip_rtol)
         if why:
             raise Mismatch(f"{e}: {why}") from None
         raise
