@@ -95,3 +95,83 @@ def test_the_workflow_figure_of_chapter_00_shows_every_step_of_its_table():
     assert len(steps) == 6 and len(drawn) == len(steps), (steps, drawn)
     for step, box in zip(steps, drawn):
         assert box.lower().startswith(step.lower()), (step, box)
+
+
+# --- the numbers and the geometry a chapter states, computed -------------------------------------------
+
+def test_chapter_04_theta3_step_the_forearm_is_dh_z3_and_x3_points_at_theta2_minus_theta3():
+    """Chapter 04: DH x3 points at theta2 - theta3 in the arm's plane (across the forearm: up at HOME, where
+    theta2 - theta3 = 90 deg and the forearm is level); the forearm (z3) at theta2 - theta3 - 90 deg; the line
+    from the elbow to the wrist centre delta further round: q1 + q2 = theta2 - theta3 - 90 deg + delta."""
+    import numpy as np
+
+    from kr5lib import dh, ik, kuka
+
+    text = "\n".join(markdown(chapter("04")))
+    assert "q_1 + q_2 = \\theta_2 - \\theta_3 - 90° + \\delta" in text and "at HOME\n$\\theta_2 - \\theta_3 = 90°$" in text
+    delta = np.degrees(np.arctan2(0.120, 0.620))
+    rng = np.random.default_rng(4)
+    for axes in [kuka.HOME] + [np.r_[0.0, rng.uniform(-150, -10), rng.uniform(-10, 150), 0, 0, 0] for _ in range(5)]:
+        th = kuka.axes_to_dh(np.asarray(axes, float))
+        frames = [np.eye(4)]
+        for k in range(3):
+            frames.append(frames[-1] @ dh.dh_transform(th[k], dh.KR5_ARC.b[k], dh.KR5_ARC.a[k], dh.KR5_ARC.alpha[k]))
+        angle = lambda v: np.degrees(np.arctan2(v[2], v[0]))          # in the arm's plane (A1 = 0: x-z)
+        phi = np.degrees(th[1] - th[2])
+        pw = ik.wrist_centre(dh.KR5_ARC.forward(th))
+        wrap = lambda a: (a + 180.0) % 360.0 - 180.0
+        assert abs(wrap(angle(frames[3][:3, 0]) - phi)) < 1e-9                 # x3 at theta2 - theta3
+        assert abs(wrap(angle(frames[3][:3, 2]) - (phi - 90.0))) < 1e-9        # the forearm, z3
+        assert abs(wrap(angle(pw - frames[2][:3, 3]) - (phi - 90.0 + delta))) < 1e-9   # elbow -> wrist centre
+    th = kuka.axes_to_dh(kuka.HOME)
+    assert abs(np.degrees(th[1] - th[2]) - 90.0) < 1e-9
+
+
+def test_chapter_07_refused_touches_turn_about_the_a4_axis_30_deg_off_the_flange_x():
+    import numpy as np
+
+    from kr5lib import calibration, kuka
+
+    R = kuka.abc_to_matrix(np.array([kuka.forward([0, -90, 90, a4, 30, 0])[3:] for a4 in (0, 30, 60, 90)]))
+    turn = R[0].T @ R[1]                                        # the turn from touch 1 to touch 2, in the flange
+    w, v = np.linalg.eig(turn)
+    axis = np.real(v[:, np.argmin(np.abs(w - 1))])
+    assert abs(np.degrees(np.arccos(abs(axis[0]))) - 30.0) < 1e-6             # 30 deg off the flange's x
+    try:
+        calibration.tcp_4point([kuka.forward([0, -90, 90, a4, 30, 0]) for a4 in (0, 30, 60, 90)])
+        raise AssertionError("the four A4 touches were not refused")
+    except calibration.CalibrationError as exc:
+        assert "(0.87, -0.00, 0.50) in the flange frame" in str(exc)
+    text = "\n".join(markdown(chapter("07")))
+    assert "differ only in A4 (A5 = 30°, so every one turns about the A4 axis, 30° off\n   the flange's x)" in text
+
+
+def test_chapter_07_reach_of_the_fillet_orientation_is_as_the_text_counts_it():
+    import numpy as np
+
+    from kr5lib import cell, kuka
+
+    c = cell.load()
+    abc = cell.torch_pose(c.frame_pose("seam_start"), 45.0, 0.0)[3:].round(6) + 0.0
+    r = cell.reach(abc_deg=abc, height_mm=10.0, cell=c)
+    reached = r.count > 0
+    assert (int(reached.sum()), r.count.size, round(100 * reached.mean())) == (226, 315, 72)
+    statuses = {tuple(sorted({s for s, _ in v})) for row in r.status_turns for v in row if v}
+    assert statuses == {(2, 6)}
+    four_each = sum(1 for row in r.status_turns for v in row
+                    if v and all(sum(1 for s, _ in v if s == S) == 4 for S in (2, 6)))
+    assert four_each == 181
+    lost = [(x, y) for iy, y in enumerate(r.y_mm) for ix, x in enumerate(r.x_mm) if not reached[iy, ix]]
+    near = [(x, y) for x, y in lost if x < 975]
+    on_part = [(x, y) for x, y in lost if x >= 975]
+    assert (len(near), len(on_part)) == (40, 49)
+    assert round(min(x for x, _ in near)) == 800 and round(max(x for x, _ in near)) == 950
+    assert round(min(x for x, _ in on_part)) == 1000 and round(max(x for x, _ in on_part)) == 1350
+    # next to the robot no solution is within the axis ranges; on the part there are, and the cell refuses them
+    z = r.z_mm
+    assert all(len(kuka.inverse([x, y, z, *abc], tool=cell.TORCH_TOOL)) == 0 for x, y in near)
+    assert all(len(kuka.inverse([x, y, z, *abc], tool=cell.TORCH_TOOL)) > 0 for x, y in on_part)
+    text = "\n".join(markdown(chapter("07")))
+    for claim in ("226 of the 315 table points (72 %)", "Most of them (181)", "Of the 89 points lost, 40",
+                  "(x 800 to\n950 mm)", "49 on the part and\nits fixture (x 1000 to 1350 mm)"):
+        assert claim in text, claim
