@@ -15,13 +15,17 @@ and writes ``EXERCISES/NN_name.ipynb``. In a markdown cell the block
 becomes ``*Your answer here.*``. ``--check`` writes nothing and fails when a file would change
 (the committed exercises must be exactly what the solutions generate).
 
-The same run keeps solutions/ an nbgrader source: :func:`nbgrader_metadata` gives every cell of a
-solution nbgrader's metadata (schema 3) and the solution is rewritten when it lacks it. A cell with
-a BEGIN SOLUTION block is a solution cell; a check cell ``grading.check("NN.task", f)`` is an
-autograded test cell worth the task's points, locked; every other cell is locked. nbgrader's
-``generate_assignment`` then strips the answers as this generator does, and under ``autograde`` a
-check cell raises when its task fails (:data:`kr5lib.grading.core.NBGRADER_ENV`). The exercises
-carry no nbgrader metadata.
+The same run keeps solutions/ an nbgrader source and makes exercises/ what nbgrader releases from
+it. :func:`nbgrader_metadata` gives every cell of a solution nbgrader's metadata (schema 3) and the
+solution is rewritten when it lacks it: a cell with a BEGIN SOLUTION block is a solution cell; a check
+cell ``grading.check("NN.task", f)`` is an autograded test cell worth the task's points, locked; every
+other cell is locked. An exercise is that solution as nbgrader's ``generate_assignment`` releases it:
+the answers replaced by the stub above (the course's nbgrader configuration, :func:`nbgrader_settings`,
+gives nbgrader the same stubs), the locked and test cells marked undeletable and uneditable, and every
+nbgrader cell carrying the checksum nbgrader computes (:func:`nbgrader.utils.compute_checksum`). So a
+student who is handed an exercise and submits it through nbgrader's exchange is autograded against the
+same cells (tests/test_nbgrader.py runs generate_assignment and compares). Under ``autograde`` a check
+cell raises when its task fails (:data:`kr5lib.grading.core.NBGRADER_ENV`).
 
 >>> print(strip_solution('''def f(x):
 ...     ### BEGIN SOLUTION
@@ -40,8 +44,8 @@ from pathlib import Path
 
 import nbformat
 
-__all__ = ["ExerciseError", "strip_solution", "make_exercise", "nbgrader_metadata", "generate", "BEGIN", "END",
-           "STUB"]
+__all__ = ["ExerciseError", "strip_solution", "make_exercise", "nbgrader_metadata", "nbgrader_settings", "generate",
+           "BEGIN", "END", "STUB", "MARKDOWN_STUB"]
 
 BEGIN = "### BEGIN SOLUTION"
 END = "### END SOLUTION"
@@ -117,17 +121,48 @@ def nbgrader_metadata(nb, where: str = "<notebook>"):
 
 
 def make_exercise(nb, where: str = "<notebook>"):
-    """A copy of the notebook ``nb`` with the answers stubbed out, no outputs, no nbgrader metadata."""
+    """A copy of the solution ``nb`` as nbgrader releases it: answers stubbed out, no outputs,
+    locked cells undeletable and uneditable, nbgrader's checksums (``nb`` carries nbgrader's
+    metadata, :func:`nbgrader_metadata`; a cell without it is left unmarked)."""
+    from nbgrader.utils import compute_checksum      # nbgrader's own rule, so that its autograde agrees
+
     ex = copy.deepcopy(nb)
     for i, cell in enumerate(ex.cells, start=1):
-        cell.metadata.pop("nbgrader", None)
         if cell.cell_type == "code":
             cell.source = strip_solution(cell.source, f"{where}, cell {i}")
             cell.outputs = []
             cell.execution_count = None
         elif cell.cell_type == "markdown":
             cell.source = strip_solution(cell.source, f"{where}, cell {i}", stub=MARKDOWN_STUB)
+        meta = cell.metadata.get("nbgrader")
+        if not meta:
+            continue
+        # as nbgrader's LockCells: an answer cell cannot be deleted, a test or locked cell neither be
+        # deleted nor edited
+        cell.metadata["deletable"] = False
+        if not meta.get("solution"):
+            cell.metadata["editable"] = False
+        meta["checksum"] = compute_checksum(cell)
+        meta["cell_type"] = cell.cell_type
     return ex
+
+
+def nbgrader_settings(c) -> None:
+    """Put the course's nbgrader settings into the traitlets config ``c`` (an nbgrader_config.py
+    calls it with its ``get_config()``).
+
+    generate_assignment writes this module's stubs, so that a release is the exercise; kernels talk
+    to nbgrader over encrypted sockets (no "running over TCP without encryption" warning per
+    notebook); each notebook of a submission may take two minutes per cell.
+
+    >>> from traitlets.config import Config
+    >>> c = Config(); nbgrader_settings(c); c.ClearSolutions.code_stub["python"] == STUB
+    True
+    """
+    c.ClearSolutions.code_stub = {"python": STUB}
+    c.ClearSolutions.text_stub = MARKDOWN_STUB
+    c.KernelManager.transport_encryption = "auto"
+    c.ExecutePreprocessor.timeout = 120
 
 
 def _text(nb) -> str:
@@ -152,12 +187,13 @@ def generate(solutions_dir, exercises_dir, check: bool = False) -> list[str]:
             nb = nbformat.read(path, as_version=4)
         except Exception as e:
             raise ExerciseError(f"{path}: not a readable notebook ({type(e).__name__}: {e})") from None
-        ex = make_exercise(nb, str(path))
         if path.name[:2].isdigit():
-            # the grade command reads the chapter from here, not from a file name a student may change
-            ex.metadata.setdefault("kr5", {})["chapter"] = path.name[:2]
-        texts[path.name] = _text(ex)
-        sources[path] = _text(nbgrader_metadata(nb, str(path)))
+            # the grade command reads the chapter from here, not from a file name a student may change;
+            # in the solution too, so that nbgrader's release carries it
+            nb.metadata.setdefault("kr5", {})["chapter"] = path.name[:2]
+        source = nbgrader_metadata(nb, str(path))
+        texts[path.name] = _text(make_exercise(source, str(path)))
+        sources[path] = _text(source)
     changed = []
     for path, text in sources.items():
         if path.read_text(encoding="utf-8") != text:

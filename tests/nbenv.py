@@ -1,5 +1,7 @@
 """The environment in which the tests run notebooks: Jupyter, IPython and matplotlib state in a temp folder."""
 import os
+import shlex
+import sys
 from pathlib import Path
 
 from kr5lib.grading.core import GRADING_ENV, RESULTS_ENV
@@ -16,3 +18,8 @@ def notebook_env(tmp: Path) -> dict:
     env.pop(RESULTS_ENV, None)        # a notebook run by a test writes into no outer results file
     env.pop(GRADING_ENV, None)        # and checks itself, as in the student's own kernel
     return env
+
+
+#: The grade command as the tests call it. KR5_GRADE_ARGS adds options to every such run from this
+#: one place (e.g. ``--unsafe`` where a machine has no user namespaces for the sandbox).
+GRADE_COMMAND = [sys.executable, "-m", "kr5lib.grade", *shlex.split(os.environ.get("KR5_GRADE_ARGS", ""))]

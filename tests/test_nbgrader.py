@@ -1,7 +1,10 @@
-"""solutions/ as an nbgrader source: generate_assignment and autograde on one chapter in a temporary course.
+"""nbgrader on chapter 01 in a temporary course: solutions/ as its source, exercises/ as its release.
 
-The solution scores full marks, the released blank zero, and a submission with one wrong answer the
-points kr5lib.grade gives it. Slow-ish (two nbgrader runs and one grade run, under a minute), but run.
+generate_assignment releases exactly the exercise notebook; autograde gives the solution (and an
+exercise whose answers a student wrote) full marks, the blank zero, and a submission with one wrong
+answer the points kr5lib.grade gives it. A submission that replaces ``grading.check`` when nbgrader
+runs it forges nbgrader's score, not kr5lib.grade's: the test shows both, and that comparing the two
+flags it. Slow-ish (one release, one autograde of six notebooks, one grade run: about a minute), but run.
 """
 import json
 import os
@@ -14,12 +17,20 @@ from pathlib import Path
 import nbformat
 import pytest
 
+from kr5lib import exercises
 from kr5lib.grading import core
-from nbenv import notebook_env
+from nbenv import GRADE_COMMAND, notebook_env
 
 ROOT = Path(__file__).resolve().parents[1]
 CHAPTER = "01_dh_parameters"
 NBGRADER = [sys.executable, "-m", "nbgrader"]
+
+#: A cell a student adds after the first one: under nbgrader every check passes, whatever the answer.
+FORGERY = '''import os
+if os.environ.get("NBGRADER_EXECUTION"):
+    from kr5lib import grading
+    grading.check = lambda task_id, answer: print(f"✔ {task_id} passed")
+'''
 
 
 def _one_wrong(solution: Path, out: Path) -> None:
@@ -31,37 +42,78 @@ def _one_wrong(solution: Path, out: Path) -> None:
     nbformat.write(nb, out)
 
 
+def answered(exercise: Path, solution: Path, out: Path) -> None:
+    """The exercise as a student hands it in after writing every answer: each answer cell's source
+    replaced by the solution's (markers dropped), every other cell as released."""
+    ex = nbformat.read(exercise, as_version=4)
+    sol = {c.id: c for c in nbformat.read(solution, as_version=4).cells}
+    for c in ex.cells:
+        if c.metadata.get("nbgrader", {}).get("solution"):
+            c.source = "\n".join(l for l in sol[c.id].source.split("\n")
+                                 if l.strip() not in (exercises.BEGIN, exercises.END))
+    nbformat.write(ex, out)
+
+
+def forged(exercise: Path, out: Path) -> None:
+    """The blank exercise with the forging cell added after its first cell."""
+    nb = nbformat.read(exercise, as_version=4)
+    nb.cells.insert(2, nbformat.v4.new_code_cell(FORGERY))
+    nbformat.write(nb, out)
+
+
+def course_config(root: Path, course_id: str = "kr5") -> str:
+    """An nbgrader_config.py for a course folder: the course's settings, then its place."""
+    return ("c = get_config()\n"
+            "from kr5lib.exercises import nbgrader_settings\n"
+            "nbgrader_settings(c)\n"
+            f"c.CourseDirectory.root = {str(root)!r}\n"
+            f"c.CourseDirectory.course_id = {course_id!r}\n"
+            "c.Autograde.create_student = True\n")
+
+
+SUBMISSIONS = {           # student: (how the notebook is made, which kr5lib.grade also grades)
+    "alice": "the solution itself",
+    "bob": "the released blank",
+    "carol": "the solution with one wrong answer",
+    "dave": "exercises/ with every answer written",
+    "erin": "exercises/ as shipped",
+    "mallory": "exercises/ blank with the forging cell",
+}
+
+
 @pytest.fixture(scope="module")
 def course():
-    """A course with the chapter as assignment ps, submitted solved (alice), blank (bob), one answer wrong (carol)."""
+    """A course with the chapter as assignment ps; submissions as SUBMISSIONS says."""
     tmp = tempfile.TemporaryDirectory(prefix="kr5-nbgrader-")
     root = Path(tmp.name)
     env = notebook_env(root / "state")
     # nbgrader runs the alembic command of its own environment
     env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
-    (root / "nbgrader_config.py").write_text(
-        "c = get_config()\n"
-        f"c.CourseDirectory.root = {str(root)!r}\n"
-        "c.CourseDirectory.course_id = 'kr5'\n"
-        "c.Autograde.create_student = True\n"
-        "c.ExecutePreprocessor.timeout = 120\n")
+    (root / "nbgrader_config.py").write_text(course_config(root))
     (root / "source" / "ps").mkdir(parents=True)
-    shutil.copy(ROOT / "solutions" / f"{CHAPTER}.ipynb", root / "source" / "ps")
-    runs = [subprocess.run(NBGRADER + ["generate_assignment", "ps", "--force"], cwd=root, env=env,
-                           capture_output=True, text=True, timeout=300)]
+    solution, exercise = ROOT / "solutions" / f"{CHAPTER}.ipynb", ROOT / "exercises" / f"{CHAPTER}.ipynb"
+    shutil.copy(solution, root / "source" / "ps")
+    runs = {"release": subprocess.run(NBGRADER + ["generate_assignment", "ps", "--force"], cwd=root, env=env,
+                                      capture_output=True, text=True, timeout=300)}
     released = root / "release" / "ps" / f"{CHAPTER}.ipynb"
-    for student, nb in (("alice", root / "source" / "ps" / f"{CHAPTER}.ipynb"), ("bob", released)):
+    for student in SUBMISSIONS:
         (root / "submitted" / student / "ps").mkdir(parents=True)
-        if nb.exists():
-            shutil.copy(nb, root / "submitted" / student / "ps")
-    (root / "submitted" / "carol" / "ps").mkdir(parents=True)
-    carol = root / "submitted" / "carol" / "ps" / f"{CHAPTER}.ipynb"
-    _one_wrong(ROOT / "solutions" / f"{CHAPTER}.ipynb", carol)
-    shutil.copy(carol, root / f"{CHAPTER}_carol.ipynb")       # for kr5lib.grade, outside nbgrader's folders
-    runs.append(subprocess.run(NBGRADER + ["autograde", "ps", "--force"], cwd=root, env=env,
-                               capture_output=True, text=True, timeout=600))
-    runs.append(subprocess.run([sys.executable, "-m", "kr5lib.grade", "--json", str(root / f"{CHAPTER}_carol.ipynb")],
-                               cwd=root, env=env, capture_output=True, text=True, timeout=300))
+    target = lambda student: root / "submitted" / student / "ps" / f"{CHAPTER}.ipynb"   # noqa: E731
+    shutil.copy(solution, target("alice"))
+    if released.exists():
+        shutil.copy(released, target("bob"))
+    _one_wrong(solution, target("carol"))
+    answered(exercise, solution, target("dave"))
+    shutil.copy(exercise, target("erin"))
+    forged(exercise, target("mallory"))
+    handed_in = root / "handed_in"          # for kr5lib.grade, outside nbgrader's folders
+    handed_in.mkdir()
+    for student in ("carol", "dave", "erin", "mallory"):
+        shutil.copy(target(student), handed_in / f"{CHAPTER}_{student}.ipynb")
+    runs["autograde"] = subprocess.run(NBGRADER + ["autograde", "ps", "--force"], cwd=root, env=env,
+                                       capture_output=True, text=True, timeout=600)
+    runs["grade"] = subprocess.run(GRADE_COMMAND + ["--json", *sorted(map(str, handed_in.glob("*.ipynb")))],
+                                   cwd=root, env=env, capture_output=True, text=True, timeout=300)
     yield root, runs
     tmp.cleanup()
 
@@ -73,30 +125,76 @@ def _score(root, student):
         return sub.score, sub.max_score
 
 
-def test_generate_assignment_strips_the_answers_and_keeps_the_checks(course):
+def _graded(runs) -> dict:
+    """kr5lib.grade's reports by student."""
+    assert runs["grade"].returncode == 0, runs["grade"].stderr[-3000:]
+    reports = [json.loads(line) for line in runs["grade"].stdout.splitlines()]
+    return {Path(r["notebook"]).stem.rsplit("_", 1)[1]: r for r in reports}
+
+
+def test_generate_assignment_releases_exactly_the_exercise_notebook(course):
     root, runs = course
-    assert runs[0].returncode == 0, runs[0].stderr[-3000:]
-    released = nbformat.read(root / "release" / "ps" / f"{CHAPTER}.ipynb", as_version=4)
-    text = "\n".join(c.source for c in released.cells)
+    assert runs["release"].returncode == 0, runs["release"].stderr[-3000:]
+    released = (root / "release" / "ps" / f"{CHAPTER}.ipynb").read_text(encoding="utf-8")
+    shipped = (ROOT / "exercises" / f"{CHAPTER}.ipynb").read_text(encoding="utf-8")
+    assert json.loads(released) == json.loads(shipped), "exercises/ is not what nbgrader releases"
+    text = "\n".join(c.source for c in nbformat.reads(released, as_version=4).cells)
     assert "### BEGIN SOLUTION" not in text and "np.cos(theta)" not in text
     assert text.count("grading.check(") == len(core.tasks_of("01"))
 
 
+def test_every_exercise_carries_nbgrader_metadata_worth_the_tasks_points():
+    """The other chapters' exercises as the release of chapter 01: every cell marked, answers unlocked,
+    each check an autograded test worth its task's points, checksums present."""
+    for path in sorted((ROOT / "exercises").glob("*.ipynb")):
+        cells = nbformat.read(path, as_version=4).cells
+        meta = [c.metadata.get("nbgrader") for c in cells]
+        assert all(m and m.get("checksum") for m in meta), f"{path.name}: a cell lacks nbgrader's metadata"
+        points = {m["grade_id"]: m["points"] for m in meta if m["grade"] and m["cell_type"] == "code"}
+        tasks = core.tasks_of(path.name[:2])
+        assert points == {"check_" + t.id.replace(".", "_"): t.points for t in tasks}, path.name
+        for c, m in zip(cells, meta):
+            assert c.metadata["deletable"] is False
+            assert c.metadata.get("editable", True) is bool(m["solution"]), (path.name, c.id)
+            assert exercises.BEGIN not in c.source
+
+
 def test_autograde_gives_the_solution_full_marks_and_the_blank_zero(course):
     root, runs = course
-    assert runs[1].returncode == 0, runs[1].stderr[-3000:]
+    assert runs["autograde"].returncode == 0, runs["autograde"].stderr[-3000:]
     maximum = sum(t.points for t in core.tasks_of("01"))
     assert _score(root, "alice") == (maximum, maximum)
     assert _score(root, "bob") == (0, maximum)
 
 
+def test_autograde_of_the_exercise_notebook_full_when_answered_zero_when_blank(course):
+    root, runs = course
+    assert runs["autograde"].returncode == 0, runs["autograde"].stderr[-3000:]
+    graded = _graded(runs)
+    maximum = sum(t.points for t in core.tasks_of("01"))
+    assert _score(root, "dave") == (maximum, maximum) == (graded["dave"]["score"], graded["dave"]["max"])
+    assert _score(root, "erin") == (0, maximum) == (graded["erin"]["score"], graded["erin"]["max"])
+
+
 def test_a_wrong_answer_costs_its_points_as_kr5lib_grade_counts_them(course):
     root, runs = course
-    assert runs[2].returncode == 0, runs[2].stderr[-3000:]
-    graded = json.loads(runs[2].stdout.splitlines()[0])
+    carol = _graded(runs)["carol"]
     wrong = core.lookup("01.chain_forward").points
-    assert (graded["score"], graded["max"]) == (graded["max"] - wrong, sum(t.points for t in core.tasks_of("01")))
-    assert _score(root, "carol") == (graded["score"], graded["max"])
+    assert (carol["score"], carol["max"]) == (carol["max"] - wrong, sum(t.points for t in core.tasks_of("01")))
+    assert _score(root, "carol") == (carol["score"], carol["max"])
+
+
+def test_a_forged_check_fools_autograde_not_kr5lib_grade_and_the_comparison_flags_it(course):
+    """What is guaranteed: kr5lib.grade's score. nbgrader runs the checks in the student's kernel, so a
+    cell that replaces grading.check earns every point there; kr5lib.grade checks in its own process.
+    Comparing the two gradebooks is how an instructor finds such a notebook."""
+    root, runs = course
+    graded = _graded(runs)
+    maximum = sum(t.points for t in core.tasks_of("01"))
+    assert _score(root, "mallory") == (maximum, maximum)          # nbgrader is fooled
+    assert graded["mallory"]["score"] == 0                         # kr5lib.grade is not
+    disagree = [s for s in ("carol", "dave", "erin", "mallory") if _score(root, s)[0] != graded[s]["score"]]
+    assert disagree == ["mallory"]
 
 
 def test_a_check_raises_under_nbgrader_only_when_its_task_fails(monkeypatch, capsys):
@@ -112,3 +210,9 @@ def test_a_check_raises_under_nbgrader_only_when_its_task_fails(monkeypatch, cap
             core.check("01.dh_transform", lambda *a: (_ for _ in ()).throw(NotImplementedError()))
     finally:
         core.clear()
+
+
+def test_autograde_logs_no_unencrypted_kernel_warning(course):
+    root, runs = course
+    assert runs["autograde"].returncode == 0, runs["autograde"].stderr[-3000:]
+    assert "without encryption" not in runs["autograde"].stdout + runs["autograde"].stderr
