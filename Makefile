@@ -18,11 +18,15 @@ export XDG_CACHE_HOME      := $(CURDIR)/.cache/xdg
 export XDG_CONFIG_HOME     := $(CURDIR)/.cache/xdg-config
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 
-NBGRADER_SERVER_EXTENSIONS := $(addprefix nbgrader.server_extensions.,formgrader assignment_list course_list validate_assignment)
+# nbgrader's parts a student does not use in the course's lab: the instructor's (formgrader, course list,
+# create assignment) and validate (the check cells already say what passes). The assignment list, with
+# which a student fetches and submits through the exchange an nbgrader_config.py names, stays on.
+NBGRADER_SERVER_OFF := $(addprefix nbgrader.server_extensions.,formgrader course_list validate_assignment)
+NBGRADER_LAB_OFF    := $(addprefix @jupyter/nbgrader:,formgrader course-list create-assignment validate-assignment)
 
 ROOT_FLAG := $(if $(filter 0,$(shell id -u)),--allow-root,)
 
-.PHONY: lab test install bench exercises site clean
+.PHONY: lab test install bench exercises site clean hub-proxy hub-course
 
 install: $(STAMP)
 
@@ -31,12 +35,16 @@ $(STAMP): environment.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r environment.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
-	# nbgrader is there for instructors' command lines; its lab extensions stay off in the course's lab
-	# (they look for an nbgrader course in the project and warn when there is none).
-	$(BIN)/jupyter server extension disable --sys-prefix $(NBGRADER_SERVER_EXTENSIONS) >/dev/null 2>&1 \
-	  || { echo "could not turn nbgrader's server extensions off"; exit 1; }
-	$(BIN)/jupyter labextension disable --level=sys_prefix @jupyter/nbgrader >/dev/null 2>&1 \
-	  || { echo "could not turn nbgrader's lab extension off"; exit 1; }
+	$(BIN)/jupyter server extension disable --sys-prefix $(NBGRADER_SERVER_OFF) >/dev/null 2>&1 \
+	  || { echo "could not turn nbgrader's instructor server extensions off"; exit 1; }
+	$(BIN)/jupyter server extension enable --sys-prefix nbgrader.server_extensions.assignment_list >/dev/null 2>&1 \
+	  || { echo "could not turn nbgrader's assignment list on"; exit 1; }
+	# (a venv installed before kept the whole lab extension off and locked)
+	$(BIN)/jupyter labextension unlock --level=sys_prefix @jupyter/nbgrader >/dev/null 2>&1 \
+	  && $(BIN)/jupyter labextension enable --level=sys_prefix @jupyter/nbgrader >/dev/null 2>&1 \
+	  && $(BIN)/jupyter labextension disable --level=sys_prefix $(NBGRADER_LAB_OFF) >/dev/null 2>&1 \
+	  && $(BIN)/jupyter labextension lock --level=sys_prefix $(NBGRADER_LAB_OFF) >/dev/null 2>&1 \
+	  || { echo "could not turn nbgrader's instructor lab plugins off"; exit 1; }
 	touch $(STAMP)
 
 # The whole project is the lab's root (notebooks/ and exercises/ side by side); the printed
@@ -70,3 +78,24 @@ site: $(STAMP)
 
 clean:
 	rm -rf $(VENV) .cache site
+
+# The class on a JupyterHub (docs/class.md). hub-proxy: configurable-http-proxy, pinned in
+# hub/package-lock.json, into hub/node_modules (npm ci). hub-course: the course as students get it, in
+# COURSE_DEST: the files below and nothing else (no solutions/, no tests/); .dockerignore lets the
+# image see the same list (tests/test_hub.py holds the two together).
+COURSE_FILES := README.md pyproject.toml environment.txt kr5lib meshes notebooks exercises jupyterlab-settings docs
+COURSE_DEST  ?= /srv/kr5-course
+HUB_PROXY    := hub/node_modules/.bin/configurable-http-proxy
+
+hub-proxy: $(HUB_PROXY)
+
+$(HUB_PROXY): hub/package.json hub/package-lock.json
+	@command -v npm >/dev/null || { echo "npm not found: apt-get install nodejs npm"; exit 1; }
+	cd hub && npm ci --no-audit --no-fund --loglevel=error
+	touch $@
+
+hub-course:
+	rm -rf $(COURSE_DEST).new && mkdir -p $(COURSE_DEST).new
+	tar -c --exclude=__pycache__ --exclude=.ipynb_checkpoints --exclude='*.egg-info' $(COURSE_FILES) | tar -x -C $(COURSE_DEST).new
+	chmod -R a+rX,go-w $(COURSE_DEST).new
+	rm -rf $(COURSE_DEST) && mv $(COURSE_DEST).new $(COURSE_DEST)
