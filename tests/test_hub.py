@@ -45,11 +45,37 @@ SITE = Path(sysconfig.get_paths()["purelib"])
 CHAPTER = "01_dh_parameters"
 PROXY = ROOT / "hub" / "node_modules" / ".bin" / "configurable-http-proxy"
 
-pytestmark = [
-    pytest.mark.hub,
-    pytest.mark.skipif(os.geteuid() != 0 or not shutil.which("useradd"),
-                       reason="the hub test makes local accounts: it runs as root (as on the course's machines and CI)"),
-]
+needs_root = pytest.mark.skipif(os.geteuid() != 0 or not shutil.which("useradd"),
+                                reason="the hub test makes local accounts: it runs as root (as on the course's "
+                                       "machines and CI)")
+
+
+def course_files() -> list[str]:
+    """The Makefile's COURSE_FILES: what students get of the repository."""
+    line = next(l for l in (ROOT / "Makefile").read_text().splitlines() if l.startswith("COURSE_FILES"))
+    return line.split(":=", 1)[1].split()
+
+
+def test_the_image_and_binder_get_the_student_copy_only():
+    files = course_files()
+    assert "solutions" not in files and "tests" not in files and "exercises" in files
+    allowed = [l[1:] for l in (ROOT / ".dockerignore").read_text().splitlines() if l.startswith("!")]
+    assert allowed == files, ".dockerignore lets another list of files into the image than make hub-course copies"
+    assert "*" in (ROOT / ".dockerignore").read_text().splitlines()           # everything else is left out
+    assert "test ! -e solutions" in (ROOT / "Dockerfile").read_text()
+    assert "print-course-files" in (ROOT / "binder" / "postBuild").read_text()
+    assert (ROOT / "binder" / "requirements.txt").read_text().splitlines()[-1] == "-r ../environment.txt"
+
+
+def test_the_student_copy_of_the_course_holds_no_solutions(tmp_path):
+    dest = tmp_path / "course"
+    env = {k: v for k, v in os.environ.items() if k != "MAKEFLAGS"}
+    subprocess.run(["make", "--no-print-directory", "-s", "hub-course", f"COURSE_DEST={dest}"], cwd=ROOT, env=env,
+                   check=True, capture_output=True, timeout=120)
+    assert sorted(p.name for p in dest.iterdir()) == sorted(course_files())
+    assert not list(dest.rglob("*solution*.ipynb")) and not (dest / "solutions").exists()
+    assert sorted(p.name for p in (dest / "exercises").glob("*.ipynb")) == \
+        sorted(p.name for p in (ROOT / "solutions").glob("*.ipynb"))
 
 
 def _free_ports(n: int) -> int:
@@ -178,10 +204,11 @@ class Hub:
         self.course = course
 
     def instructor_run(self, *args, timeout=300):
-        # the instructor's own kr5lib (the checkout with solutions/), as in docs/class.md
-        env = self.user_env(self.instructor, PYTHONPATH=str(ROOT))
-        return _run([str(self.python), "-m", "nbgrader", *args], user=self.instructor, env=env, cwd=self.course,
-                    timeout=timeout)
+        """nbgrader as the instructor, with the instructor's kr5lib (the checkout with solutions/). It runs
+        as root with the project's venv: on these machines that venv's Python lies under /root, and the
+        system Python's venv of make_python, enough for the students, fails nbgrader's HTML feedback."""
+        env = dict(self.user_env(self.instructor, PYTHONPATH=str(ROOT)), PATH=f"{BIN}:/usr/bin:/bin")
+        return _run([str(BIN / "python"), "-m", "nbgrader", *args], env=env, cwd=self.course, timeout=timeout)
 
     def student_run(self, user, *args):
         env = self.user_env(user, PYTHONPATH=str(self.tmp / "course"))
@@ -318,6 +345,8 @@ def hub():
         h.stop()            # after a failure; a run that got to the end has stopped it already
 
 
+@pytest.mark.hub
+@needs_root
 def test_the_class_runs_end_to_end_and_each_score_is_what_it_earned(hub):
     full, blank, hostile = (hub.students[k] for k in ("full", "blank", "hostile"))
     maximum = sum(t.points for t in core.tasks_of("01"))
