@@ -11,6 +11,7 @@ import time
 
 import nbformat
 import psutil
+from jupyter_client import KernelManager
 from nbclient import NotebookClient
 
 
@@ -26,7 +27,8 @@ def _tree_rss(proc: psutil.Process) -> int:
 
 def measure(path: str) -> dict:
     nb = nbformat.read(path, as_version=4)
-    client = NotebookClient(nb, timeout=600, kernel_name="python3", allow_errors=True,
+    km = KernelManager(kernel_name="python3", transport_encryption="auto")      # as the course's lab
+    client = NotebookClient(nb, km=km, timeout=600, kernel_name="python3", allow_errors=True,
                             resources={"metadata": {"path": os.path.dirname(os.path.abspath(path))}})
     peak, cpu, stop = [0], [0.0], threading.Event()
 
@@ -52,6 +54,8 @@ def measure(path: str) -> dict:
     finally:
         stop.set()
         watcher.join()
+        if km.has_kernel:
+            km.shutdown_kernel(now=True)
     return {"notebook": path, "seconds": time.perf_counter() - t0, "cpu_s": cpu[0], "peak_mb": peak[0] / 2**20}
 
 

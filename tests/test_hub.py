@@ -12,7 +12,8 @@ zero, the hostile one (it replaces grading.check under nbgrader) zero in kr5lib.
 nbgrader's autograde gives it full marks. Afterwards the hub, the proxy and every server are stopped,
 and no process, account or folder of the test is left.
 
-Marked ``hub``: ``make test PYTEST_ARGS='-n 2 -m "not hub"'`` leaves it out. It takes about a minute.
+Marked ``hub``: ``make test PYTEST_ARGS='-n 2 -m "not hub"'`` leaves it out. It takes 474 s on a 2-core machine at
+a load average of 15 (docs/class.md); most of it is nbgrader's and Python's start-up, ten times over.
 """
 import csv
 import json
@@ -30,6 +31,7 @@ import time
 import urllib.error
 import urllib.parse
 import urllib.request
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import nbformat
@@ -380,8 +382,8 @@ def test_the_class_runs_end_to_end_and_each_score_is_what_it_earned(hub):
     status, submitted = hub.api("POST", f"{base}assignments/submit", form={"course_id": "kr5", "assignment_id": "ps"})
     assert status == 200 and submitted.get("success", True) is not False, submitted
 
-    # the two others with nbgrader's command line, as themselves
-    for student in (blank, hostile):
+    # the two others with nbgrader's command line, as themselves, at the same time
+    def work(student):
         hub.student_run(student, "fetch_assignment", "ps")
         if student == hostile:
             path = hub.home(student) / "ps" / f"{CHAPTER}.ipynb"
@@ -389,6 +391,10 @@ def test_the_class_runs_end_to_end_and_each_score_is_what_it_earned(hub):
             nb.cells.insert(2, nbformat.v4.new_code_cell(FORGERY))
             nbformat.write(nb, path)
         hub.student_run(student, "submit", "ps")
+
+    with ThreadPoolExecutor(2) as pool:
+        for done in [pool.submit(work, s) for s in (blank, hostile)]:
+            done.result()
 
     # the instructor collects, autogrades (for nbgrader's feedback) and grades with kr5lib.grade
     hub.instructor_run("collect", "ps")
