@@ -12,8 +12,8 @@ zero, the hostile one (it replaces grading.check under nbgrader) zero in kr5lib.
 nbgrader's autograde gives it full marks. Afterwards the hub, the proxy and every server are stopped,
 and no process, account or folder of the test is left.
 
-Marked ``hub``: ``make test PYTEST_ARGS='-n 2 -m "not hub"'`` leaves it out. It takes 474 s on a 2-core machine at
-a load average of 15 (docs/class.md); most of it is nbgrader's and Python's start-up, ten times over.
+Marked ``hub``: ``make test PYTEST_ARGS='-n 2 -m "not hub"'`` leaves it out. It took 445-474 s on a 2-core machine at
+a load average of 10-20 (docs/class.md); most of it is nbgrader's and Python's start-up, ten times over.
 """
 import csv
 import json
