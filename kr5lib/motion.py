@@ -81,17 +81,87 @@ import numpy as np
 from kr5lib import kuka, trajectory, velocity
 
 __all__ = [
-    "IPO_CYCLE_S", "ACC_CP_MAX", "VEL_CP_MAX", "VEL_ORI_DEFAULT", "ACC_ORI_DEFAULT", "APO_DIS_PTP_DEG",
+    "IPO_CYCLE_S", "Profile", "PROFILES", "profile_of", "ACC_CP_MAX", "VEL_CP_MAX", "VEL_ORI_DEFAULT", "ACC_ORI_DEFAULT", "APO_DIS_PTP_DEG",
     "CP_SPEED_FLOOR", "SERVO_DELAY_S", "SERVO_LAG_S", "MotionError", "Apo", "Ptp", "Lin", "Circ", "Wait",
     "Samples", "Controller", "plan", "cp_grid", "servo_measured",
 ]
 
 IPO_CYCLE_S = 0.012
-ACC_CP_MAX = 2.3            # m/s^2 at $ACC.CP 100 % (ASSUMED, a KR C2 default)
 VEL_CP_MAX = 2.0            # m/s, the largest $VEL.CP
-VEL_ORI_DEFAULT = 400.0     # deg/s, $VEL.ORI1 after BAS(#INITMOV) (ASSUMED)
-ACC_ORI_DEFAULT = 1000.0    # deg/s^2, $ACC.ORI1 (ASSUMED)
-APO_DIS_PTP_DEG = 90.0      # deg, the machine datum $APO_DIS_PTP[1..6] (ASSUMED)
+
+
+@dataclass(frozen=True)
+class Profile:
+    """The controller's data that change the motion: defaults of ``$config.dat``, ``$machine.dat``
+    and ``$custom.dat`` (see docs/kr5-arc.md, "The controller profile", for each value's source).
+
+    ``def_acc_ptp``: DEF_ACC_PTP (%), what bas.src's ACC_PTP makes of a PDAT ACC of 100 % when
+    ``adap_acc`` is "#NONE" ($ACC_AXIS = DEF_ACC_PTP * ACC / 100); with the dynamic model
+    (#STEP1, #STEP2) the percent is used as it is. ``acc_cp`` DEF_ACC_CP (m/s^2), ``vel_ori``
+    DEF_VEL_ORI1/2 (deg/s), ``acc_ori`` DEF_ACC_ORI1/2 (deg/s^2), ``vel_cp`` DEF_VEL_CP (m/s);
+    ``apo_dis_ptp`` $APO_DIS_PTP[1..6] (deg); ``apo`` DEF_APO_CPTP (%), DEF_APO_CDIS (mm),
+    DEF_APO_CORI (deg), DEF_APO_CVEL (%), what BAS(#INITMOV) sets; ``cp_vel_type`` $CP_VEL_TYPE:
+    "#CONSTANT" (the path speed is not reduced at an axis limit: a CP motion that would need an
+    axis beyond its speed is refused, as the controller stops it) or "#VAR_ALL" (the path is slowed
+    within the axis speeds, with a warning); ``pdefault``/``ldefault`` the VEL, ACC, APO_DIST of
+    PDEFAULT and LDEFAULT; ``apo_mode`` PDEFAULT's APO_MODE (KSS 8) or None; ``source`` where the
+    values come from (printed in the replay's log). ``tool_data``, ``base_data`` ({n: X..C}),
+    ``load_data`` ({n: KRL text}) and ``xhome`` (A1..A6) are the robot's own data when a backup
+    gives them (None: unknown; XHOME is then KUKA's {0, -90, 90, 0, 0, 0}).
+
+    >>> PROFILES["krc2"].def_acc_ptp, PROFILES["krc4"].vel_ori, PROFILES["krc4"].apo_mode
+    (50.0, 100.0, '#CDIS')
+    """
+    key: str
+    source: str
+    def_acc_ptp: float = 50.0
+    adap_acc: str = "#NONE"
+    vel_cp: float = 2.0
+    acc_cp: float = 2.3
+    vel_ori: float = 200.0
+    acc_ori: float = 100.0
+    apo_dis_ptp: tuple = (90.0,) * 6
+    apo: tuple = (50.0, 3.0, 5.0, 100.0)
+    cp_vel_type: str = "#CONSTANT"
+    pdefault: tuple = (100.0, 100.0, 100.0)
+    ldefault: tuple = (2.0, 100.0, 100.0)
+    apo_mode: str | None = None
+    tool_data: dict | None = None
+    base_data: dict | None = None
+    load_data: dict | None = None
+    xhome: tuple | None = None
+
+    def acc_axis(self, acc_pct):
+        """$ACC_AXIS (%, not rounded) after BAS's ACC_PTP for a PDAT ACC of ``acc_pct`` %."""
+        acc = min(float(acc_pct), 100.0)
+        return self.def_acc_ptp * acc / 100.0 if self.adap_acc == "#NONE" else acc
+
+    def replace(self, **kw):
+        import dataclasses
+        return dataclasses.replace(self, **kw)
+
+
+PROFILES = {
+    "krc2": Profile("krc2", "KR C2, KSS 5.x defaults (docs/kr5-arc.md)"),
+    "krc4": Profile("krc4", "KR C4, KSS 8.x defaults (docs/kr5-arc.md)", acc_cp=1.5, vel_ori=100.0, acc_ori=250.0,
+                    apo_mode="#CDIS"),
+}
+
+
+def profile_of(controller="krc2", profile=None):
+    """The :class:`Profile` in force: ``profile`` when given, else the controller's defaults."""
+    if profile is not None:
+        return profile
+    if controller not in PROFILES:
+        raise ValueError(f"controller must be 'krc2' or 'krc4', got {controller!r}")
+    return PROFILES[controller]
+
+
+# the KSS 5.x defaults under their former names (the motions' defaults)
+ACC_CP_MAX = PROFILES["krc2"].acc_cp            # m/s^2 at $ACC.CP 100 %, DEF_ACC_CP
+VEL_ORI_DEFAULT = PROFILES["krc2"].vel_ori      # deg/s, $VEL.ORI1 after BAS(#INITMOV), DEF_VEL_ORI1
+ACC_ORI_DEFAULT = PROFILES["krc2"].acc_ori      # deg/s^2, $ACC.ORI1, DEF_ACC_ORI1
+APO_DIS_PTP_DEG = PROFILES["krc2"].apo_dis_ptp[0]   # deg, the machine datum $APO_DIS_PTP[1..6]
 CP_SPEED_FLOOR = 0.01       # a CP motion slower than this part of its speed is refused (ASSUMED)
 CP_AXIS_SHARE = 0.99        # a slowed CP path keeps every axis within this share of its speed (ASSUMED:
                             # the margin for the axes between the grid points and the 12 ms samples)
@@ -339,7 +409,7 @@ def _ptp_plan(q0, q1, vel_pct, acc_pct, kind):
     return tm, sample
 
 
-def _chain(q_start, run, vmax, amax):
+def _chain(q_start, run, vmax, amax, apo_dis_ptp=APO_DIS_PTP_DEG):
     """Plan a chain of C_PTP moves: velocities, via-point blends; return (sampler, node times, deviations).
 
     ``run``: the Ptp moves (each with axes_deg, vel_pct, acc_pct and apo.cptp_pct). The sampler
@@ -352,7 +422,7 @@ def _chain(q_start, run, vmax, amax):
     Vlim = np.vstack([m.vel_pct for m in run]) / 100.0 * vmax          # (n, 6) deg/s
     Alim = np.vstack([m.acc_pct for m in run]) / 100.0 * amax
     # the blend of via point k (k = 1 .. n-1, the end of move k-1) within its approximation distance
-    dist = np.array([np.inf] + [m.apo.cptp_pct / 100.0 * APO_DIS_PTP_DEG for m in run[:-1]] + [np.inf])
+    dist = np.array([np.inf] + [m.apo.cptp_pct / 100.0 * apo_dis_ptp for m in run[:-1]] + [np.inf])
     D = np.max(np.abs(delta) / Vlim, axis=1)                           # cruise time of each move
     D = np.maximum(D, IPO_CYCLE_S)                                     # at least one cycle
     Anode = np.vstack([Alim[:1], np.minimum(Alim[:-1], Alim[1:]), Alim[-1:]])   # (n+1, 6)
@@ -534,8 +604,9 @@ class _CpPiece:
         self.duration = float(self.t_grid[-1])
         self.prog = prog
 
-    def refuse_or_note(self):
-        """None, or the note on a slowed motion; MotionError when it would be too slow."""
+    def refuse_or_note(self, cp_vel_type="#VAR_ALL"):
+        """None, or the note on a slowed motion; MotionError when it would be too slow, or when
+        $CP_VEL_TYPE is #CONSTANT (the controller does not slow the path: it stops the motion)."""
         if self.slow is None:
             return None
         k, j, ratio, need = self.slow
@@ -544,6 +615,12 @@ class _CpPiece:
         cond = float(velocity.condition_number(self.axes[k]))
         why = (f"it passes near {_singularity_name(self.axes[k])}, Jacobian condition {cond:.0f}"
                if cond > SINGULAR_CONDITION else "its axes turn fast for this path")
+        if cp_vel_type == "#CONSTANT":
+            raise MotionError(f"{self.kind} would need A{j + 1} at {need:.0f} deg/s, beyond its {kuka.VMAX[j]:g} deg/s, "
+                              f"{100 * self.s[k]:.0f} % along the path ({when:.3f} s after its start when slowed to "
+                              f"{100 * ratio:.0f} %): {why}; with $CP_VEL_TYPE #CONSTANT (the controller's default) "
+                              "the path speed is not reduced and the controller stops the motion: lower $VEL.CP, "
+                              "move there with PTP or choose another path", m.where)
         if ratio < CP_SPEED_FLOOR:
             raise MotionError(f"{self.kind} would need A{j + 1} at {need:.0f} deg/s, {need / kuka.VMAX[j]:.1f} times "
                               f"its {kuka.VMAX[j]:g} deg/s, {100 * self.s[k]:.0f} % along the path ({when:.3f} s after "
@@ -643,10 +720,12 @@ class Controller:
     assumes is one stated number, JERK_BLEND.
     """
 
-    def __init__(self, kind="krc2"):
+    def __init__(self, kind="krc2", profile=None):
         if kind not in ("krc2", "krc4"):
             raise ValueError(f"controller must be 'krc2' or 'krc4', got {kind!r}")
         self.kind = kind
+        self.profile = profile_of(kind, profile)
+        self.apo_dis_ptp = float(min(self.profile.apo_dis_ptp))
 
     def plan(self, motions, start_deg=None, sample=True):
         """Plan ``motions`` from ``start_deg`` (default: the first motion's target, the BCO run).
@@ -692,7 +771,7 @@ class Controller:
                 j += 1
             run = motions[i:j + 1]
             while len(run) > 1:
-                sampler, times, dev = _chain(q, run, vmax, amax)
+                sampler, times, dev = _chain(q, run, vmax, amax, self.apo_dis_ptp)
                 far = np.flatnonzero(sampler.reach > sampler.dist * (1 + 1e-9))
                 if not len(far):
                     break
@@ -707,7 +786,7 @@ class Controller:
                 v_in, v_out = sampler.v_first, sampler.v_last
             if tail is not None:
                 # a motion approximated into this PTP: the PTP starts while it brakes
-                d = m.apo.cptp_pct / 100.0 * APO_DIS_PTP_DEG
+                d = m.apo.cptp_pct / 100.0 * self.apo_dis_ptp
                 ov = min(tail, ramp_in, _ramp_time_for(d, ramp_in, v_in))
                 t = self._overlap_into(blocks, t, ov, sampler, m)
                 starts[i] = t
@@ -725,7 +804,7 @@ class Controller:
             q = run[-1].axes_deg.copy()
             tail = None
             if run[-1].approx and j + 1 < n and isinstance(motions[j + 1], (Lin, Ptp)):
-                d = run[-1].apo.cptp_pct / 100.0 * APO_DIS_PTP_DEG
+                d = run[-1].apo.cptp_pct / 100.0 * self.apo_dis_ptp
                 tail = min(ramp_out, _ramp_time_for(d, ramp_out, v_out))
             i = j + 1
         if not sample:
@@ -771,7 +850,7 @@ class Controller:
         offs = [0.0]
         for k, p in enumerate(pieces):
             p.time_law(*scale[k])
-            note = p.refuse_or_note()
+            note = p.refuse_or_note(self.profile.cp_vel_type)
             if note:
                 warnings.append(f"{p.m.where}: {note}" if p.m.where is not None else note)
             if k > 0:
@@ -844,6 +923,8 @@ class Controller:
                     vel[a:b] += va
         last = next((m for m in reversed(motions) if not isinstance(m, Wait)), None)
         after = t >= t_end - 1e-12
+        vel[after] = 0.0
+        _check_axis_speeds(t, vel, starts, motions)
         if last is not None:
             axes[after] = last.axes_deg
         vel[after] = 0.0
@@ -878,6 +959,33 @@ class Controller:
         if pose is None:
             pose = kuka.matrix_to_pose(T)
         return Samples(t, axes, vel, flange, pose, index, line, starts, targets, warnings, float(t_end))
+
+
+AXIS_SPEED_TOL = 1e-6
+"""The part of an axis's Table 4.1 speed by which a planned sample may exceed it (rounding only)."""
+
+
+def _check_axis_speeds(t, vel, starts, motions):
+    """Refuse a plan whose commanded axis speed exceeds Table 4.1 in any sample: no log shows one.
+
+    The error names the motion (its FILE:LINE), the axis, its speed and limit and the time."""
+    ratio = np.abs(vel) / np.asarray(kuka.VMAX, float)
+    worst = ratio.max(axis=1) if len(ratio) else ratio
+    over = np.flatnonzero(worst > 1.0 + AXIS_SPEED_TOL)
+    if not len(over):
+        return
+    r = int(over[0])
+    j = int(np.argmax(ratio[r]))
+    k = int(np.clip(np.searchsorted(starts, t[r], side="right") - 1, 0, len(motions) - 1))
+    m = motions[k]
+    while isinstance(m, Wait) and k > 0:
+        k -= 1
+        m = motions[k]
+    kind = "PTP" if isinstance(m, Ptp) else getattr(m, "kind", "motion")
+    raise MotionError(f"{kind} would drive A{j + 1} at {abs(vel[r, j]):.0f} deg/s at t = {t[r]:.3f} s, beyond its "
+                      f"{kuka.VMAX[j]:g} deg/s (where the motions are approximated into each other or between "
+                      "the checked path points): lower the speed, remove the approximation or choose another path",
+                      getattr(m, "where", None))
 
 
 def _cp_sampler(pieces, offs, q_start):
@@ -918,6 +1026,6 @@ def _cp_sampler(pieces, offs, q_start):
     return sample
 
 
-def plan(motions, start_deg=None, controller="krc2"):
-    """Plan ``motions`` with :class:`Controller` (``controller``): the :class:`Samples`."""
-    return Controller(controller).plan(motions, start_deg)
+def plan(motions, start_deg=None, controller="krc2", profile=None):
+    """Plan ``motions`` with :class:`Controller` (``controller``, ``profile``): the :class:`Samples`."""
+    return Controller(controller, profile).plan(motions, start_deg)

@@ -1,8 +1,17 @@
 """Command line: generate KRL from an input file, or replay a KRL program into an RSI-like log.
 
     python -m kr5lib.krl generate INPUT -o DIR [--name NAME] [--cycloid loop|points] [--controller krc2|krc4]
+                                         [--backup BACKUP] [--write-frames]
                                          [--cell CELL.urdf] [--tool auto|torch|flange|TOOL.urdf]
-    python -m kr5lib.krl replay DIR/NAME.src -o LOG.csv [--controller krc2|krc4] [--cell CELL.urdf] [--tool ...]
+    python -m kr5lib.krl replay DIR/NAME.src -o LOG.csv [--controller krc2|krc4] [--backup BACKUP]
+                                         [--cell CELL.urdf] [--tool ...]
+
+Both plan with the controller's data: the defaults of KSS 5.x (krc2) or KSS 8.x (krc4), or what
+a controller backup's $config.dat, $machine.dat and $custom.dat say (``--backup DIR``,
+:mod:`kr5lib.krl.backup`); the log's first line names it. Generated programs select the robot's
+tool and base numbers (TOOL n, BASE n) and write the frames they were checked with into
+NAME_config.dat beside them; ``--write-frames`` makes the program assign TOOL_DATA[n],
+LOAD_DATA[n] and BASE_DATA[n] itself, overwriting the robot's calibrated data.
 
 A bad input prints one line ``FILE:LINE: what is wrong`` and exits with status 1; nothing is
 written then, and files from an earlier run stay as they were.
@@ -41,6 +50,10 @@ def _parser():
     g.add_argument("--controller", choices=("krc2", "krc4"), default="krc2",
                    help="krc2: KR C2 with KSS 5.x and RSI 2.x (the seed's lab, default); "
                         "krc4: KR C4 with KSS 8.x and RSI 3.x")
+    _profile_options(g)
+    g.add_argument("--write-frames", action="store_true",
+                   help="assign TOOL_DATA[n] (with LOAD_DATA[n]) and BASE_DATA[n] in the program, overwriting the "
+                        "robot's calibrated data (default: select the numbers only)")
     _check_options(g)
     r = sub.add_parser("replay", help="replay NAME.src (and NAME.dat) through the controller model")
     r.add_argument("src", help="the .src file; the .dat of the same name is read from beside it")
@@ -49,8 +62,22 @@ def _parser():
                         "then A1_meas..A6_meas (measured, the servo model)")
     r.add_argument("--controller", choices=("krc2", "krc4"), default="krc2",
                    help="the controller model that replays it: krc2 (KSS 5.x, default) or krc4 (KSS 8.x)")
+    _profile_options(r)
     _check_options(r)
     return ap
+
+
+def _profile_options(p):
+    p.add_argument("--backup", default=None, metavar="DIR",
+                   help="a controller backup: its $config.dat, $machine.dat, $custom.dat (and $robcor.dat) give the "
+                        "motion defaults, tools, bases and XHOME (default: the controller's defaults)")
+
+
+def _profile(args):
+    if args.backup is None:
+        return None
+    from .backup import read_backup
+    return read_backup(args.backup, args.controller)
 
 
 def _check_options(p):
@@ -89,18 +116,21 @@ def _generate(args):
         name = check_name(args.name)
     except ProgramError as exc:
         raise ProgramError(f"--name: {exc.message}") from None
-    program = read_input(args.input, name=name, cycloid_form=args.cycloid)
-    _readable(program.check_collisions, _cell_path(args), args.tool, controller=args.controller)
-    src, dat = write_program(program, args.outdir, controller=args.controller)
-    moves = sum(1 for c in program.commands if type(c).__name__ in
-                ("Home", "GoHome", "PtpAxes", "PtpPose", "Lin", "Circ", "Cycloid"))
+    from .program import MOTIONS
+    profile = _profile(args)
+    program = read_input(args.input, name=name, cycloid_form=args.cycloid, controller=args.controller,
+                         profile=profile)
+    _readable(program.check_collisions, _cell_path(args), args.tool, controller=args.controller, profile=profile)
+    src, dat = write_program(program, args.outdir, controller=args.controller, profile=profile,
+                             write_frames=args.write_frames)
+    moves = sum(1 for c in program.commands if isinstance(c, MOTIONS))
     print(f"wrote {src} and {dat} ({moves} motions, {args.controller})")
 
 
 def _replay(args):
     from .replay import replay
     cell_urdf = _cell_path(args)
-    log = replay(args.src, controller=args.controller)
+    log = replay(args.src, controller=args.controller, profile=_profile(args))
     from kr5lib import cell
     _readable(cell.check_program, log.samples, log.motions, cell_urdf, args.tool)
     out = os.fspath(args.output)
@@ -119,7 +149,7 @@ def _replay(args):
             os.unlink(tmp)
     for w in log.warnings:
         print(f"warning: {w}", file=sys.stderr)
-    rows = text.count("\n") - 1
+    rows = sum(1 for ln in text.splitlines()[1:] if not ln.startswith("#"))
     print(f"replayed {args.src}: {log.duration:.3f} s, wrote {out} ({rows} rows every 12 ms)")
 
 

@@ -81,17 +81,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import program as pm
+from .numbers import TWO_PI_TEXT, _vel_divisors, _vmax, cycloid_levels, cycloid_steps, fmt_real, whole_percent
 
-__all__ = ["emit", "write_program", "fmt_real", "whole_percent", "cycloid_steps", "cycloid_levels", "TWO_PI_TEXT",
+__all__ = ["emit", "write_program", "config_snippet", "fmt_real", "whole_percent", "cycloid_steps", "cycloid_levels", "TWO_PI_TEXT",
            "HEADER", "Controller", "CONTROLLERS", "MAX_PROGRAM_BYTES"]
 
 HEADER = ("&ACCESS RVP", "&REL 1", r"&PARAM TEMPLATE = C:\KRC\Roboter\Template\vorgabe",
           "&PARAM EDITMASK = *")
-TWO_PI_TEXT = "6.283185307"
 NL = "\r\n"
 MAX_PROGRAM_BYTES = 2_000_000
-TOOL_NO = 1                 # the TOOL_DATA / BASE_DATA entry that TOOL FRAME / BASE FRAME write
-BASE_NO = 1
+_KUKA_HOME = (0.0, -90.0, 90.0, 0.0, 0.0, 0.0)   # XHOME of $config.dat as delivered (KSS 5.x and 8.x)
+DEFAULT_LOAD = "{M -1.0,CM {X 0.0,Y 0.0,Z 0.0,A 0.0,B 0.0,C 0.0},J {X 0.0,Y 0.0,Z 0.0}}"
+"""LOAD_DATA[n] as $config.dat delivers it: M -1 makes bas.src's TOOL() take the default load."""
 
 
 @dataclass(frozen=True)
@@ -146,110 +147,6 @@ def _controller(key):
         raise pm.ProgramError(f"controller must be one of {', '.join(CONTROLLERS)}, got {key!r}") from None
 
 
-def _vmax():
-    from kr5lib import kuka
-    return np.asarray(kuka.VMAX, float)
-
-
-def fmt_real(x: float) -> str:
-    """A REAL as KRL text: at most 6 decimals, always a decimal point, no -0.0.
-
-    >>> fmt_real(-90), fmt_real(0.1 + 0.2), fmt_real(-1e-9)
-    ('-90.0', '0.3', '0.0')
-    """
-    s = f"{float(x):.6f}".rstrip("0")
-    if s.endswith("."):
-        s += "0"
-    return "0.0" if s == "-0.0" else s
-
-
-def whole_percent(x: float) -> int:
-    """Round a percent as the controller rounds a REAL assigned to an INT (half away from zero).
-
-    >>> whole_percent(2.5), whole_percent(2.49), whole_percent(-2.5)
-    (3, 2, -3)
-    """
-    return int(math.floor(abs(x) + 0.5)) * (1 if x >= 0 else -1)
-
-
-def _vel_divisors():
-    """The speed (deg/s) of 1 % of each axis's maximum: what a $VEL_AXIS percent is worth."""
-    return [float(v) / 100.0 for v in _vmax()]
-
-
-def cycloid_steps(q0_deg, qf_deg, duration_s, steps):
-    """The points (steps, 6) and whole speed percents (steps, 6) of the fixed C_PTP cycloid.
-
-    Eq. 4.5 at the end of each step, t_I = I T / N, and eq. 4.6 at its middle, in percent of
-    each axis's maximum speed, rounded to a whole percent and raised to at least 1 %. The same
-    arithmetic, in the same order, as the runtime loop that :func:`emit` writes.
-
-    >>> pts, pct = cycloid_steps([0, 0, 60, 0, 0, 0], [0, 0, 120, 0, 0, 0], 3.0, 100)
-    >>> float(pts[-1, 2]), int(pct[49, 2]), int(pct[0, 2])
-    (120.0, 13, 1)
-    """
-    q0 = np.asarray(q0_deg, float)
-    delta = np.asarray(qf_deg, float) - q0
-    N = float(steps)
-    div = _vel_divisors()
-    pts = np.zeros((steps, 6))
-    pct = np.zeros((steps, 6), dtype=int)
-    for i in range(1, steps + 1):
-        frac = i / N - math.sin(math.radians(i * 360.0 / N)) / float(TWO_PI_TEXT)
-        rate = (1.0 - math.cos(math.radians((i - 0.5) * 360.0 / N))) / float(duration_s)
-        for j in range(6):
-            pts[i - 1, j] = q0[j] + delta[j] * frac
-            p = whole_percent(abs(delta[j] * rate) / div[j])
-            pct[i - 1, j] = max(p, 1)
-    pts[-1] = np.asarray(qf_deg, float)
-    return pts, pct
-
-
-def cycloid_levels(q0_deg, qf_deg, duration_s, steps):
-    """The written cycloid: (wait before it in s, points (k, 6), whole speed percents (k, 6)).
-
-    Step I of N lasts T/N; the leading axis L (the largest |qf - q0| / VMAX) moves at the whole
-    percent nearest to eq. 4.5's mean speed over the step, and the point is where that speed
-    takes it; steps that round to 0 % wait at the start and are left out at the end; the last
-    point is the target, reached in one more step at what is left (at least 1 %). The other axes
-    keep 100 % and follow L. The same arithmetic, in the same order, as the runtime loop that
-    :func:`emit` writes.
-
-    >>> wait, pts, pct = cycloid_levels([0, 0, 60, 0, 0, 0], [0, 0, 120, 0, 0, 0], 3.0, 100)
-    >>> round(wait, 3), len(pts), float(pts[-1, 2]), int(pct[:, 2].max()), int(pct[0, 0])
-    (0.18, 89, 120.0, 13, 100)
-    """
-    q0 = np.asarray(q0_deg, float)
-    qf = np.asarray(qf_deg, float)
-    delta = qf - q0
-    N = float(steps)
-    T = float(duration_s)
-    div = _vel_divisors()
-    L = int(np.argmax(np.abs(delta) / _vmax()))
-    d = abs(float(delta[L]))
-    two_pi = float(TWO_PI_TEXT)
-    wait, f, pts, pct = 0.0, 0.0, [], []
-    if d == 0.0:
-        return 0.0, qf[None].copy(), np.full((1, 6), 100, dtype=int)
-    row = np.full(6, 100, dtype=int)
-    for i in range(1, int(steps)):
-        a = i / N - math.sin(math.radians(i * 360.0 / N)) / two_pi
-        b = (i - 1) / N - math.sin(math.radians((i - 1) * 360.0 / N)) / two_pi
-        J = whole_percent((a - b) * d * N / T / div[L])
-        if J >= 1:
-            f = f + J * div[L] * T / N / d
-            pts.append(q0 + delta * f)
-            row[L] = J
-            pct.append(row.copy())
-        elif f == 0.0:
-            wait = wait + T / N
-    J = max(whole_percent((1.0 - f) * d * N / T / div[L]), 1)
-    pts.append(qf.copy())
-    row[L] = J
-    pct.append(row.copy())
-    return wait, np.array(pts), np.array(pct, dtype=int)
-
-
 def _axis_value(axes):
     body = ",".join(f"A{i + 1} {fmt_real(v)}" for i, v in enumerate(axes))
     return "{" + body + ",E1 0.0,E2 0.0,E3 0.0,E4 0.0,E5 0.0,E6 0.0}"
@@ -273,21 +170,74 @@ def _fields(pairs):
     return ",".join(f"{k} {v}" for k, v in pairs)
 
 
+def _frame_lines(cmd, st, name, write_frames, profile):
+    """The .src lines of TOOL n / BASE n: a comment by default (the FDAT of the motions below
+    selects the number); with ``write_frames`` the assignments to TOOL_DATA[n] and LOAD_DATA[n]
+    (BASE_DATA[n]) of $config.dat, as a programmer who means to overwrite them would write."""
+    tool = isinstance(cmd, pm.Tool)
+    n = st.tool_no if tool else st.base_no
+    frame = st.tool if tool else st.base
+    table = "TOOL_DATA" if tool else "BASE_DATA"
+    word = "TOOL" if tool else "BASE"
+    if n == 0:
+        return [f"; {word} 0: the motions below use {'the flange' if tool else '$WORLD'} (FDAT {word}_NO 0)"]
+    if not write_frames:
+        return [f"; {word} {n}: the motions below select {table}[{n}] of the robot's $config.dat (FDAT "
+                f"{word}_NO {n}); simulated and checked with {table}[{n}]={_frame_value(frame)} "
+                f"({name}_config.dat): teach or check it on the robot before running"]
+    lines = [f";FOLD {word} {n} (writes {table}[{n}]{' and LOAD_DATA[' + str(n) + ']' if tool else ''} of $config.dat)",
+             f"  {table}[{n}]={_frame_value(frame)}"]
+    if tool:
+        load = (profile.load_data or {}).get(n) if profile.load_data else None
+        lines.append(f"  LOAD_DATA[{n}]={load or DEFAULT_LOAD}")
+    lines += [f"  ${word}={table}[{n}]", ";ENDFOLD"]
+    return lines
+
+
+def config_snippet(program, profile=None):
+    """The $config.dat lines of the tools and bases the program selects, with the frames it was
+    simulated and checked with, or None when it selects none: ``NAME_config.dat`` beside the
+    program, for the programmer to teach or compare (and for the replay to read)."""
+    tools, bases = {}, {}
+    for cmd, st in pm.states(program.commands, profile):
+        if isinstance(cmd, pm.Tool) and st.tool_no:
+            tools[st.tool_no] = st.tool
+        elif isinstance(cmd, pm.Base) and st.base_no:
+            bases[st.base_no] = st.base
+    if not tools and not bases:
+        return None
+    lines = [f"; {program.name}_config.dat: the tools and bases {program.name} selects, with the frames it was "
+             "simulated and checked with.",
+             "; Not a module to load: compare these lines with TOOL_DATA / BASE_DATA of the robot's "
+             "KRC:\\R1\\System\\$config.dat,",
+             "; or teach the robot these values (measure the TCP and the base).",
+             ]
+    lines += [f"TOOL_DATA[{n}]={_frame_value(f)}" for n, f in sorted(tools.items())]
+    lines += [f"BASE_DATA[{n}]={_frame_value(f)}" for n, f in sorted(bases.items())]
+    return NL.join(lines) + NL
+
+
 def _checked(call, ctrl, indent="  "):
     """An RSI call and the check of its return value, as that RSI version writes it."""
     ok = "#RSIOK" if ctrl.rsi == 2 else "RSIOK"
     return [f"{indent}RSI_RET = {call}", f"{indent}IF RSI_RET <> {ok} THEN", f"{indent}  HALT", f"{indent}ENDIF"]
 
 
-def emit(program: "pm.Program", controller="krc2"):
+def emit(program: "pm.Program", controller="krc2", profile=None, write_frames=False):
     """The text of NAME.src and NAME.dat for a program (checks it first with resolve()).
 
     ``controller`` is "krc2" (KSS 5.x, the default) or "krc4" (KSS 8.x). Returns ``(src, dat)``,
     strings with CRLF line endings; the same program gives the same bytes. A program larger
     than :data:`MAX_PROGRAM_BYTES` raises ProgramError naming its input file.
     """
+    from kr5lib import motion as mo
     ctrl = _controller(controller)
-    motions = {id(r.command): r for r in program.resolve(controller=controller)}
+    profile = mo.profile_of(ctrl.key, profile)
+    motions = {id(r.command): r for r in program.resolve(controller=ctrl.key, profile=profile)}
+    in_force = dict((id(c), st) for c, st in pm.states(program.commands, profile))
+    xhome = np.asarray(profile.xhome if profile.xhome is not None else _KUKA_HOME, float)
+    mot_list = [c for c in program.commands if isinstance(c, pm.MOTIONS)]
+    next_motion = {id(a): b for a, b in zip(mot_list, mot_list[1:])}
     name = program.name
     vdiv = _vel_divisors()
     has_loop = any(isinstance(c, pm.Cycloid) and (c.form or program.cycloid_form) == "loop"
@@ -298,8 +248,7 @@ def emit(program: "pm.Program", controller="krc2"):
     acc = 100.0
     cptp = 100.0
     cdis = 10.0
-    tool_no = 0
-    base_no = 0
+    tool_no = base_no = 0
     home_name = None
     home_count = 0
     last_axis_point = None      # name of an E6AXIS point holding the current axes
@@ -322,6 +271,8 @@ def emit(program: "pm.Program", controller="krc2"):
 
     for cmd in program.commands:
         r = motions.get(id(cmd))
+        st = in_force[id(cmd)]
+        tool_no, base_no = st.tool_no, st.base_no
         if r is not None and not isinstance(cmd, (pm.Home, pm.GoHome)):
             count += 1
         if isinstance(cmd, (pm.Home, pm.GoHome, pm.PtpAxes, pm.PtpPose)):
@@ -329,11 +280,18 @@ def emit(program: "pm.Program", controller="krc2"):
             k = count
             approx = getattr(cmd, "approx", False)
             cont = " CONT" if approx else ""
-            suffix = " C_PTP" if approx else ""
+            into_cp = isinstance(next_motion.get(id(cmd)), (pm.Lin, pm.Circ))
+            suffix = (" C_PTP C_DIS" if into_cp else " C_PTP") if approx else ""
             if isinstance(cmd, pm.Home):
                 home_count += 1
-                home_name = "XHOME" if home_count == 1 else f"XHOME{home_count}"
-                dat.append(f"DECL E6AXIS {home_name}={_axis_value(r.axes_deg)}")
+                if np.abs(np.asarray(r.axes_deg) - xhome).max() <= 1e-6:
+                    home_name = "XHOME"         # the robot's own HOME, declared in $config.dat
+                    home_note = " (XHOME of $config.dat)"
+                else:
+                    home_name = "XPHOME" if home_count == 1 else f"XPHOME{home_count}"
+                    dat.append(f"DECL E6AXIS {home_name}={_axis_value(r.axes_deg)}")
+                    home_note = (f" ({home_name}: this program's home, not the robot's XHOME "
+                                 f"{{{', '.join(f'{v:g}' for v in xhome)}}}; the home signal $H_POS is not changed)")
                 point = home_name
                 k = "PHOME" if home_count == 1 else f"PHOME{home_count}"
             elif isinstance(cmd, pm.GoHome):
@@ -348,7 +306,7 @@ def emit(program: "pm.Program", controller="krc2"):
             pd = pdat(k, vel)
             fd = fdat(f"F{pd}" if isinstance(k, str) else f"FP{k}")
             if isinstance(cmd, (pm.Home, pm.GoHome)):
-                what = " (define HOME and move there)" if isinstance(cmd, pm.Home) else " (back to HOME)"
+                what = home_note if isinstance(cmd, pm.Home) else " (back to HOME)"
                 body.append(f";FOLD PTP HOME Vel={vel} % {pd}{what}")
             else:
                 body.append(form(f"PTP P{k}{cont} Vel={vel} % PDAT{k}", "PTP",
@@ -357,8 +315,6 @@ def emit(program: "pm.Program", controller="krc2"):
                      f"  PDAT_ACT={pd}",
                      f"  FDAT_ACT={fd}",
                      f"  BAS(#PTP_PARAMS,{vel})"]
-            if isinstance(cmd, pm.Home):
-                body.append(f"  $H_POS={home_name}")
             body += [f"  PTP {point}{suffix}", ";ENDFOLD"]
             last_axis_point = point if not isinstance(cmd, pm.PtpPose) else None
         elif isinstance(cmd, (pm.Lin, pm.Circ)):
@@ -466,16 +422,8 @@ def emit(program: "pm.Program", controller="krc2"):
             cptp = cptp if cmd.cptp_pct is None else cmd.cptp_pct
             cdis = cdis if cmd.cdis_mm is None else cmd.cdis_mm
             body.append(f"; APPROX: $APO.CPTP {fmt_real(cptp)} %, $APO.CDIS {fmt_real(cdis)} mm for the moves below")
-        elif isinstance(cmd, pm.Tool):
-            tool_no = TOOL_NO
-            body += [f";FOLD TOOL FRAME (tool {TOOL_NO}: the FDAT of the motions below selects it)",
-                     f"  TOOL_DATA[{TOOL_NO}]={_frame_value(cmd.frame)}", f"  $TOOL=TOOL_DATA[{TOOL_NO}]",
-                     ";ENDFOLD"]
-        elif isinstance(cmd, pm.Base):
-            base_no = BASE_NO
-            body += [f";FOLD BASE FRAME (base {BASE_NO}: the FDAT of the motions below selects it)",
-                     f"  BASE_DATA[{BASE_NO}]={_frame_value(cmd.frame)}", f"  $BASE=BASE_DATA[{BASE_NO}]",
-                     ";ENDFOLD"]
+        elif isinstance(cmd, (pm.Tool, pm.Base)):
+            body += _frame_lines(cmd, st, program.name, write_frames, profile)
         elif isinstance(cmd, pm.RsiSetup):
             if ctrl.rsi == 2:
                 body += [f";FOLD RSI SETUP (RSI 2.x) % IP {cmd.ip} % PORT {cmd.port}",
@@ -538,22 +486,26 @@ def _umask():
     return mask
 
 
-def write_program(program: "pm.Program", outdir, name: str | None = None, controller="krc2"):
-    """Write OUTDIR/NAME.src and OUTDIR/NAME.dat; return their paths.
+def write_program(program: "pm.Program", outdir, name: str | None = None, controller="krc2", profile=None,
+                  write_frames=False):
+    """Write OUTDIR/NAME.src and OUTDIR/NAME.dat (and NAME_config.dat, see :func:`config_snippet`,
+    when the program selects a tool or base); return the paths of NAME.src and NAME.dat.
 
-    Everything is checked and rendered in memory first; then both files are written to
-    temporary files in OUTDIR and renamed over the old ones only when both are complete, so an
+    Everything is checked and rendered in memory first; then the files are written to
+    temporary files in OUTDIR and renamed over the old ones only when all are complete, so an
     error leaves earlier files exactly as they were.
     """
     if name is not None:
         program.name = pm.check_name(name)
-    src, dat = emit(program, controller)
+    src, dat = emit(program, controller, profile, write_frames)
+    snippet = config_snippet(program, profile)
     outdir = os.fspath(outdir)
     os.makedirs(outdir, exist_ok=True)
-    paths = [os.path.join(outdir, program.name + ext) for ext in (".src", ".dat")]
+    texts = [src, dat] + ([snippet] if snippet else [])
+    paths = [os.path.join(outdir, program.name + ext) for ext in (".src", ".dat", "_config.dat")][:len(texts)]
     temps = []
     try:
-        for text in (src, dat):
+        for text in texts:
             fd, tmp = tempfile.mkstemp(prefix=".krl-", dir=outdir)
             temps.append(tmp)
             with os.fdopen(fd, "wb") as fh:
@@ -566,4 +518,4 @@ def write_program(program: "pm.Program", outdir, name: str | None = None, contro
         for tmp in temps:
             if os.path.exists(tmp):
                 os.unlink(tmp)
-    return paths
+    return paths[:2]

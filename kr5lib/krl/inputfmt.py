@@ -24,7 +24,12 @@ numbers or as 'B010'):
 ``WAIT SEC t``                         wait t s
 ``ACC AXIS p``                         acceleration of the PTP moves that follow, % of maximum
 ``APPROX CPTP p`` / ``APPROX CDIS mm`` approximation of the moves that follow
-``TOOL FRAME x y z a b c``             $TOOL;  ``BASE FRAME x y z a b c``: $BASE
+``TOOL n`` / ``BASE n``                select the robot's tool n (TOOL_DATA[n] of $config.dat, 0
+                                       the flange) / base n (BASE_DATA[n], 0 the world)
+``TOOL FRAME x y z a b c``             the frame of the tool selected (tool 1 when none is): what
+                                       the simulation and the checks use; ``BASE FRAME``: the same
+                                       for the base. The program selects the number, it does not
+                                       write the frame (NAME_config.dat lists it to teach)
 ``RSI SETUP ip port``, ``RSI ON``, ``RSI OFF``   the seed's RSI monitor
 =====================================  ==========================================================
 
@@ -76,6 +81,8 @@ COMMANDS = {
     ("APPROX", "CDIS"): ((1,), "the approximation distance in mm ($APO.CDIS)", None),
     ("TOOL", "FRAME"): ((6,), "X Y Z A B C", None),
     ("BASE", "FRAME"): ((6,), "X Y Z A B C", None),
+    ("TOOL", "N"): ((1,), "the tool number 0..16", None),
+    ("BASE", "N"): ((1,), "the base number 0..32", None),
     ("RSI", "SETUP"): ((2,), "the IP address and the port", None),
     ("RSI", "ON"): ((0,), "nothing", None),
     ("RSI", "OFF"): ((0,), "nothing", None),
@@ -102,6 +109,16 @@ def _number(tok: str, what: str, where: Where) -> float:
     if not math.isfinite(value) or abs(value) > _MAX_ABS:
         raise ProgramError(f"{what} is {tok}: too large for the controller", where)
     return value + 0.0
+
+
+_EMPTY_FIELD = re.compile(r",\s*,|,\s*\Z|\A\s*,")
+
+
+def _no_empty_field(text: str, where: Where):
+    m = _EMPTY_FIELD.search(text)
+    if m:
+        raise ProgramError(f"an empty field at column {m.start() + 1}: {text.strip()!r} has two separators with "
+                           "no number between them (a number left out?)", where)
 
 
 def _is_number_line(toks) -> bool:
@@ -138,6 +155,7 @@ def parse_input(text: str, file: str = "Input.txt", name: str = "KUKASRC", cyclo
         k += 1
         if not body:
             continue
+        _no_empty_field(body, where)
         toks = _tokens(body)
         if not toks:
             raise ProgramError(f"{body!r} holds separators only, no command", where)
@@ -147,6 +165,9 @@ def parse_input(text: str, file: str = "Input.txt", name: str = "KUKASRC", cyclo
             raise ProgramError(f"{toks[0]!r} is not a command: a command is a keyword pair such as "
                                f"TRAP AXIS (known: {_KNOWN})", where)
         key = (toks[0].upper(), toks[1].upper())
+        if key[0] in ("TOOL", "BASE") and _NUMBER.match(toks[1]):
+            key = (key[0], "N")             # TOOL n / BASE n: the controller's tool or base number
+            toks = toks[:1] + ["N"] + toks[1:]
         if key not in COMMANDS:
             raise ProgramError(f"unknown command {' '.join(toks[:2])!r} (known: {_KNOWN})", where)
         args = toks[2:]
@@ -160,6 +181,7 @@ def parse_input(text: str, file: str = "Input.txt", name: str = "KUKASRC", cyclo
             nt = _tokens(nxt)
             if not _is_number_line(nt):
                 break
+            _no_empty_field(nxt, Where(file, k + 1))
             args += nt
             last = k
             k += 1
@@ -234,34 +256,26 @@ def _one(program: Program, key, args, where: Where, last_line: int):
         program.tool(nums, where=where)
     elif key == ("BASE", "FRAME"):
         program.base(nums, where=where)
+    elif key == ("TOOL", "N"):
+        program.tool(number=nums[0], where=where)
+    elif key == ("BASE", "N"):
+        program.base(number=nums[0], where=where)
     elif key == ("RSI", "ON"):
         program.rsi_on(where=where)
     elif key == ("RSI", "OFF"):
         program.rsi_off(where=where)
 
 
-def read_input(path, name: str = "KUKASRC", cycloid_form: str = "loop") -> Program:
+def read_input(path, name: str = "KUKASRC", cycloid_form: str = "loop", controller="krc2", profile=None) -> Program:
     """Read and check an input file: a :class:`Program` that :meth:`~Program.resolve` accepts.
 
     Any problem raises ProgramError ``FILE:LINE: what is wrong`` (line 1 for a file that cannot
     be read as text).
     """
     import os
-    file = os.fspath(path)
-    shown = file
-    try:
-        with open(file, "rb") as fh:
-            raw = fh.read()
-    except OSError as exc:
-        raise ProgramError(f"cannot read the input file: {exc.strerror}", Where(shown, 0)) from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = len(re.findall(rb"\r\n|\r|\n", raw[:exc.start])) + 1
-        raise ProgramError("not a text file: the bytes here are not UTF-8 text", Where(shown, line)) from None
-    if "\x00" in text:
-        line = len(re.findall(r"\r\n|\r|\n", text[:text.index("\x00")])) + 1
-        raise ProgramError("not a text file: it holds a NUL byte", Where(shown, line))
+    from .parse import read_program_file
+    shown = os.fspath(path)
+    text = read_program_file(shown, shown)
     program = parse_input(text, file=shown, name=name, cycloid_form=cycloid_form)
-    program.resolve()
+    program.resolve(controller=controller, profile=profile)
     return program

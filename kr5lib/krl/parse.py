@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 from .program import ProgramError, Where
 
-__all__ = ["KrlError", "Stmt", "Module", "parse_module", "tokenize", "TYPES"]
+__all__ = ["KrlError", "Stmt", "Module", "parse_module", "tokenize", "TYPES", "read_program_file", "line_of"]
 
 
 class KrlError(ProgramError):
@@ -49,6 +49,41 @@ _TOKEN = re.compile(r"""
   | (?P<name>[A-Za-z_$][A-Za-z0-9_$]*)
   | (?P<op>==|<>|<=|>=|[-+*/=<>(){}\[\],.:])
 """, re.VERBOSE)
+
+
+def line_of(text, index):
+    """The line (from 1) of character ``index`` of ``text`` (bytes or str): CRLF, LF and CR alone
+    each end a line, the one line count of every program file this package reads."""
+    pat = rb"\r\n|\r|\n" if isinstance(text, bytes) else r"\r\n|\r|\n"
+    return len(re.findall(pat, text[:index])) + 1
+
+
+def read_program_file(path, shown=None):
+    """The text of a file this package reads (an input file, NAME.src/.dat, a backup's .dat).
+
+    One rule for all: UTF-8 (a byte-order mark dropped), else Windows-1252, the code page the
+    controller's editor writes; a byte neither can read, or a NUL, is ProgramError
+    ``FILE:LINE: not a text file ...``; a file that cannot be opened is ``FILE: cannot read ...``.
+    """
+    import os
+    path = os.fspath(path)
+    shown = path if shown is None else shown
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read()
+    except OSError as exc:
+        raise ProgramError(f"cannot read the file: {exc.strerror}", Where(shown, 0)) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        try:
+            text = raw.decode("cp1252")
+        except UnicodeDecodeError as exc:
+            raise ProgramError("not a text file: the bytes here are neither UTF-8 nor Windows-1252 text",
+                               Where(shown, line_of(raw, exc.start))) from None
+    if "\x00" in text:
+        raise ProgramError("not a text file: it holds a NUL byte", Where(shown, line_of(text, text.index("\x00"))))
+    return text[1:] if text.startswith("\ufeff") else text
 
 
 @dataclass
@@ -539,13 +574,14 @@ def _statement(cur: _Line, head, line, module, where):
 
 
 def _approx(cur: _Line, motion):
-    """The approximation words after a motion's target: C_PTP [C_DIS] for PTP, C_DIS [C_DIS] for LIN/CIRC."""
+    """The approximation words after a motion's target: C_PTP [C_DIS] for PTP, C_DIS [C_DIS], C_VEL or
+    C_ORI for LIN/CIRC."""
     words = []
     while not cur.done():
         w = cur.take(kind="name").text
-        if w in ("C_VEL", "C_ORI"):
-            raise cur.error(f"{motion} ... {w} is outside the approximations this replay models (C_PTP, C_DIS)")
-        if w not in ("C_PTP", "C_DIS"):
+        if w in ("C_VEL", "C_ORI") and motion == "PTP":
+            raise cur.error(f"PTP ... {w}: a PTP is approximated with C_PTP (and C_DIS into a LIN or CIRC)")
+        if w not in ("C_PTP", "C_DIS", "C_VEL", "C_ORI"):
             raise cur.error(f"unexpected {w!r} after the motion's target")
         if w in words and not (w == "C_DIS" and motion != "PTP" and words == ["C_DIS"]):
             raise cur.error(f"{w} given twice")     # LIN ... C_DIS C_DIS is how KSS 8 writes it

@@ -31,7 +31,7 @@ import numpy as np
 __all__ = [
     "ProgramError", "Where", "Program", "Resolved", "KRL_KEYWORDS", "RESERVED_NAMES", "check_name",
     "Home", "GoHome", "PtpAxes", "PtpPose", "Lin", "Circ", "Wait", "Cycloid", "AccAxis",
-    "Approx", "Tool", "Base", "RsiSetup", "RsiOn", "RsiOff", "MAX_NAME",
+    "Approx", "Tool", "Base", "RsiSetup", "RsiOn", "RsiOff", "MAX_NAME", "State", "MAX_TOOL", "MAX_BASE",
 ]
 
 MAX_NAME = 24
@@ -90,7 +90,7 @@ RESERVED_NAMES = {
     **dict.fromkeys("AXIS E6AXIS POS E6POS FRAME PDAT LDAT FDAT RSIERR BAS_COMMAND IPO_MODE".split(),
                     "a data type the program uses"),
 }
-_RESERVED_PATTERN = re.compile(r"(XP\d+(_[A-Z0-9]+)?|(PPDAT|LCPDAT|FP)\d+|XHOME\d+|F?PHOME(\d+|_GO\d+)?)\Z")
+_RESERVED_PATTERN = re.compile(r"(XP\d+(_[A-Z0-9]+)?|(PPDAT|LCPDAT|FP)\d+|XP?HOME\d*|F?PHOME(\d+|_GO\d+)?)\Z")
 
 
 def check_name(name: str, where: Where | None = None) -> str:
@@ -241,16 +241,39 @@ class Approx:
 
 @dataclass(frozen=True)
 class Tool:
-    """TOOL FRAME: $TOOL, the TCP in the flange frame (mm, deg)."""
-    frame: tuple
+    """TOOL n / TOOL FRAME: select the controller's tool ``number`` (TOOL_DATA[n] of $config.dat,
+    0: the flange) and, with ``frame``, the TCP in the flange frame (mm, deg) that the simulation
+    and the checks use for it. Without ``number`` the tool in force (1 when none) is meant.
+    The generated program selects the number (FDAT TOOL_NO); it does not write TOOL_DATA."""
+    frame: tuple | None = None
+    number: int | None = None
     where: Where | None = None
 
 
 @dataclass(frozen=True)
 class Base:
-    """BASE FRAME: $BASE, the work frame in $ROBROOT (mm, deg)."""
-    frame: tuple
+    """BASE n / BASE FRAME: select the controller's base ``number`` (BASE_DATA[n], 0: $WORLD) and,
+    with ``frame``, the work frame in $ROBROOT (mm, deg) the simulation and the checks use."""
+    frame: tuple | None = None
+    number: int | None = None
     where: Where | None = None
+
+
+MAX_TOOL = 16       # TOOL_DATA[16] and BASE_DATA[32] of $config.dat (KSS 5.x and 8.x)
+MAX_BASE = 32
+
+
+@dataclass(frozen=True)
+class State:
+    """The settings in force at a command: ACC AXIS, APPROX, the tool and base selected (their
+    numbers and the frames the simulation uses for them)."""
+    acc: float = 100.0
+    cptp: float = 100.0
+    cdis: float = 10.0
+    tool_no: int = 0
+    tool: tuple = (0.0,) * 6
+    base_no: int = 0
+    base: tuple = (0.0,) * 6
 
 
 @dataclass(frozen=True)
@@ -345,11 +368,13 @@ class Program:
         return self.add(Approx(None if cptp_pct is None else float(cptp_pct),
                                None if cdis_mm is None else float(cdis_mm), where))
 
-    def tool(self, frame, where=None):
-        return self.add(Tool(_six(frame, "TOOL FRAME", where), where))
+    def tool(self, frame=None, number=None, where=None):
+        return self.add(Tool(None if frame is None else _six(frame, "TOOL FRAME", where),
+                             _number(number, "TOOL", MAX_TOOL, where), where))
 
-    def base(self, frame, where=None):
-        return self.add(Base(_six(frame, "BASE FRAME", where), where))
+    def base(self, frame=None, number=None, where=None):
+        return self.add(Base(None if frame is None else _six(frame, "BASE FRAME", where),
+                             _number(number, "BASE", MAX_BASE, where), where))
 
     def rsi_setup(self, ip="192.168.1.60", port=6000, where=None):
         return self.add(RsiSetup(str(ip), int(port), where))
@@ -361,7 +386,7 @@ class Program:
         return self.add(RsiOff(where))
 
     # checks ---------------------------------------------------------------------------------
-    def resolve(self, plan=True, controller="krc2"):
+    def resolve(self, plan=True, controller="krc2", profile=None):
         """Check every command; return a list of :class:`Resolved`, one per motion.
 
         Then (unless ``plan`` is False) plan the whole program with the controller model of
@@ -376,16 +401,16 @@ class Program:
         peak speed (eq. 4.6: 2 (qf - q0) / T) exceeds an axis's maximum, GO HOME without HOME,
         and a first motion that starts from an unknown position.
         """
-        from kr5lib import kuka
+        from kr5lib import kuka, motion
 
+        profile = motion.profile_of(controller, profile)
         out = []
         current = None
         pending = None          # the approximated motion waiting for the one it blends into
         home = None
-        tool = np.eye(4)
-        base = np.eye(4)
-        for cmd in self.commands:
+        for cmd, st in states(self.commands, profile):
             w = cmd.where
+            tool, base = st.tool, st.base
             if isinstance(cmd, (Home, GoHome, PtpAxes, PtpPose)):
                 _check_pct(cmd.vel_pct, "speed", w)
             if isinstance(cmd, (Lin, Circ)):
@@ -410,7 +435,10 @@ class Program:
                 if current is None:
                     raise ProgramError(f"{_kind(cmd)} cannot be the first motion: the controller "
                                        "needs a PTP (HOME, TRAP AXIS or TRAP POS) to a known position first", w)
-                target = _solve_pose(cmd.pose_mm, cmd.status, cmd.turn, tool, base, w, current)
+                _check_status_turn(cmd.status, cmd.turn, w)
+                # a CP motion ignores S and T: it keeps the status of its start, A4/A6 nearest
+                target = _solve_pose(cmd.pose_mm, int(kuka.status_turn(np.array(current))[0]), None, tool, base,
+                                     w, current)
             elif isinstance(cmd, Cycloid):
                 _check_cycloid(cmd, current, w)
                 _check_axes(cmd.axes_deg, w)
@@ -433,11 +461,7 @@ class Program:
                 if cmd.cdis_mm is not None:
                     _check_positive(cmd.cdis_mm, "approximation distance $APO.CDIS (mm)", w)
                 continue
-            elif isinstance(cmd, Tool):
-                tool = kuka.pose_to_matrix(np.array(cmd.frame))
-                continue
-            elif isinstance(cmd, Base):
-                base = kuka.pose_to_matrix(np.array(cmd.frame))
+            elif isinstance(cmd, (Tool, Base)):
                 continue
             elif isinstance(cmd, RsiSetup):
                 if not (0 < cmd.port < 65536):
@@ -459,14 +483,13 @@ class Program:
                                pending.where)
         if not plan:
             return out
-        from kr5lib import motion
         try:
-            motion.Controller(controller).plan(self._motions(out), sample=False)
+            motion.Controller(controller, profile).plan(self._motions(out, profile))
         except motion.MotionError as exc:
             raise ProgramError(exc.message, exc.where) from None
         return out
 
-    def plan(self, controller="krc2"):
+    def plan(self, controller="krc2", profile=None):
         """Check the program and plan it with the controller model: :class:`kr5lib.motion.Samples`.
 
         >>> s = Program("DEMO").home([0, -90, 90, 0, 0, 0]).ptp([30, -90, 90, 0, 0, 0], 50).plan()
@@ -474,9 +497,11 @@ class Program:
         (0.4375, 0)
         """
         from kr5lib import motion
-        return motion.Controller(controller).plan(self._motions(self.resolve(controller=controller)))
+        profile = motion.profile_of(controller, profile)
+        return motion.Controller(controller, profile).plan(
+            self._motions(self.resolve(plan=False, controller=controller, profile=profile), profile))
 
-    def check_collisions(self, cell_urdf=None, tool="auto", controller="krc2"):
+    def check_collisions(self, cell_urdf=None, tool="auto", controller="krc2", profile=None):
         """Check the program, plan it and check every sample against the cell: the Samples.
 
         The collision check is :func:`kr5lib.cell.check_program`, the one the replay's command
@@ -487,53 +512,50 @@ class Program:
         ``FILE:LINE: at t = ... s BODY and BODY ...`` for the first hit.
         """
         from kr5lib import cell, motion
-        motions = self._motions(self.resolve(plan=False, controller=controller))
+        profile = motion.profile_of(controller, profile)
+        motions = self._motions(self.resolve(plan=False, controller=controller, profile=profile), profile)
         try:
-            samples = motion.Controller(controller).plan(motions)
+            samples = motion.Controller(controller, profile).plan(motions)
         except motion.MotionError as exc:
             raise ProgramError(exc.message, exc.where) from None
         cell.check_program(samples, motions, cell_urdf, tool)
         return samples
 
-    def _motions(self, resolved):
+    def _motions(self, resolved, profile=None):
         """The motion program (:mod:`kr5lib.motion`) the generated KRL hands to the controller.
 
         The same values the controller reads from the .src/.dat: whole percents, REALs with six
-        decimals, the cycloid's steps as :func:`kr5lib.krl.emit.cycloid_levels` computes them.
+        decimals, the cycloid's steps as :func:`kr5lib.krl.emit.cycloid_levels` computes them,
+        and what BAS makes of the motion data with the controller's ``profile``: $ACC_AXIS =
+        DEF_ACC_PTP * ACC / 100 (ACC_PTP), $ACC.CP and $ACC.ORI1 = DEF_ACC_CP, DEF_ACC_ORI1 times
+        ACC / 100 (ACC_CP), $VEL.ORI1 = DEF_VEL_ORI1 (INITMOV).
         """
         from kr5lib import motion
-        from .emit import cycloid_levels, fmt_real, whole_percent
+        from .numbers import cycloid_levels, fmt_real, whole_percent
+
+        profile = motion.profile_of("krc2", profile)
 
         def real(x):
             return float(fmt_real(x))
 
         by_cmd = {id(r.command): r for r in resolved}
-        acc, cptp, cdis = 100.0, 100.0, 10.0
-        tool = base = (0.0,) * 6
         out = []
-        for cmd in self.commands:
+        for cmd, st in states(self.commands, profile):
             w = cmd.where
-            if isinstance(cmd, AccAxis):
-                acc = cmd.acc_pct
-            elif isinstance(cmd, Approx):
-                cptp = cptp if cmd.cptp_pct is None else cmd.cptp_pct
-                cdis = cdis if cmd.cdis_mm is None else cmd.cdis_mm
-            elif isinstance(cmd, Tool):
-                tool = cmd.frame
-            elif isinstance(cmd, Base):
-                base = cmd.frame
-            elif isinstance(cmd, Wait):
+            if isinstance(cmd, Wait):
                 out.append(motion.Wait(real(cmd.seconds), w))
             elif id(cmd) in by_cmd:
                 r = by_cmd[id(cmd)]
-                apo = motion.Apo(cptp_pct=whole_percent(real(cptp)), cdis_mm=real(cdis))
-                acc_pct = whole_percent(real(acc))
+                apo = motion.Apo(cptp_pct=whole_percent(real(st.cptp)), cdis_mm=real(st.cdis),
+                                 cori_deg=profile.apo[2], cvel_pct=profile.apo[3])
+                acc_pct = whole_percent(profile.acc_axis(real(st.acc)))
+                tool, base = st.tool, st.base
                 if isinstance(cmd, (Lin, Circ)):
                     cls = motion.Lin if isinstance(cmd, Lin) else motion.Circ
                     extra = {"aux_mm": cmd.aux_mm} if isinstance(cmd, Circ) else {}
-                    out.append(cls(r.axes_deg, real(cmd.vel_m_s), motion.ACC_CP_MAX * real(acc) / 100.0,
-                                   motion.VEL_ORI_DEFAULT, motion.ACC_ORI_DEFAULT,
-                                   "C_DIS" if cmd.approx else None, apo, tool, base, w, **extra))
+                    f = min(real(st.acc), 100.0) / 100.0
+                    out.append(cls(r.axes_deg, real(cmd.vel_m_s), profile.acc_cp * f, profile.vel_ori,
+                                   profile.acc_ori * f, "C_DIS" if cmd.approx else None, apo, tool, base, w, **extra))
                 elif isinstance(cmd, Cycloid):
                     start6 = [real(v) for v in r.start_deg]
                     wait, pts, pct = cycloid_levels(start6, cmd.axes_deg, cmd.duration_s, int(cmd.steps))
@@ -547,6 +569,71 @@ class Program:
                     out.append(motion.Ptp(r.axes_deg, whole_percent(cmd.vel_pct), acc_pct,
                                           "C_PTP" if getattr(cmd, "approx", False) else None, apo, tool, base, w))
         return out
+
+
+def _number(n, what, top, where):
+    if n is None:
+        return None
+    if isinstance(n, bool) or not isinstance(n, (int, float, np.integer)) or n != int(n) or not 0 <= n <= top:
+        raise ProgramError(f"{what} {n!r}: the number must be a whole number 0..{top} "
+                           f"({'TOOL_DATA' if what == 'TOOL' else 'BASE_DATA'}[1..{top}] of $config.dat, 0: "
+                           f"{'the flange' if what == 'TOOL' else 'the world'})", where)
+    return int(n)
+
+
+def states(commands, profile=None):
+    """The one pass over the commands that carries the settings in force: [(command, State)].
+
+    The State of a command is the one in force when it runs (after it, for ACC AXIS, APPROX,
+    TOOL and BASE). A tool or base number whose frame is known neither from the program (TOOL
+    FRAME after TOOL n) nor from the controller's data (``profile.tool_data``, read from a backup)
+    is a ProgramError: the simulation and the checks would not know where the TCP is.
+    """
+    st = State()
+    known = {"tool": dict(getattr(profile, "tool_data", None) or {}),
+             "base": dict(getattr(profile, "base_data", None) or {})}
+    out = []
+    for cmd in commands:
+        if isinstance(cmd, AccAxis):
+            st = _replace(st, acc=cmd.acc_pct)
+        elif isinstance(cmd, Approx):
+            st = _replace(st, cptp=st.cptp if cmd.cptp_pct is None else cmd.cptp_pct,
+                          cdis=st.cdis if cmd.cdis_mm is None else cmd.cdis_mm)
+        elif isinstance(cmd, (Tool, Base)):
+            kind = "tool" if isinstance(cmd, Tool) else "base"
+            cur = st.tool_no if kind == "tool" else st.base_no
+            n = cmd.number if cmd.number is not None else (cur or 1)
+            table = "TOOL_DATA" if kind == "tool" else "BASE_DATA"
+            if cmd.frame is not None:
+                old = known[kind].get(n)
+                if old is not None and n in (getattr(profile, f"{kind}_data", None) or {}) and \
+                        max(abs(a - b) for a, b in zip(old, cmd.frame)) > 1e-3:
+                    raise ProgramError(f"{kind.upper()} FRAME {_fmt6(cmd.frame)} for {kind} {n} differs from "
+                                       f"{table}[{n}] = {_fmt6(old)} of the controller's $config.dat "
+                                       f"({profile.source}): select another {kind} number or leave the frame out",
+                                       cmd.where)
+                known[kind][n] = tuple(cmd.frame)
+            if n == 0:
+                frame = (0.0,) * 6
+            elif n in known[kind]:
+                frame = known[kind][n]
+            else:
+                raise ProgramError(f"{kind.upper()} {n}: the frame of {table}[{n}] is unknown, so the simulation "
+                                   f"and the checks cannot place the {'TCP' if kind == 'tool' else 'work frame'}: "
+                                   f"give {kind.upper()} FRAME x y z a b c after it, or the robot's backup "
+                                   "(--backup DIR with its $config.dat)", cmd.where)
+            st = _replace(st, **({"tool_no": n, "tool": frame} if kind == "tool" else {"base_no": n, "base": frame}))
+        out.append((cmd, st))
+    return out
+
+
+def _replace(st, **kw):
+    import dataclasses
+    return dataclasses.replace(st, **kw)
+
+
+def _fmt6(v):
+    return "{" + ", ".join(f"{x:g}" for x in v) + "}"
 
 
 def _kind(cmd):
@@ -577,15 +664,20 @@ def _check_axes(axes, where):
         raise ProgramError(f"A{i + 1} = {v:g} deg is beyond its limit {lo:g} .. {hi:g} deg", where)
 
 
-def _solve_pose(pose, status, turn, tool, base, where, near=None):
-    """The axes of a programmed pose, as the replay finds them: where A4 and A6 (or A1) are free
-    (A5 = 0, the wrist centre on the A1 axis) the ones nearest the axes the robot comes from."""
-    from kr5lib import kuka
+def _check_status_turn(status, turn, where):
     if not (0 <= status <= 7):
         raise ProgramError(f"status S {status} is not 0..7 (3 bits)", where)
-    if not (0 <= turn <= 63):
+    if turn is not None and not (0 <= turn <= 63):
         raise ProgramError(f"turn T {turn} is not 0..63 (6 bits)", where)
-    flange = base @ kuka.pose_to_matrix(np.array(pose)) @ np.linalg.inv(tool)
+
+
+def _solve_pose(pose, status, turn, tool, base, where, near=None):
+    """The axes of a programmed pose, as the replay finds them: where A4 and A6 (or A1) are free
+    (A5 = 0, the wrist centre on the A1 axis) the ones nearest the axes the robot comes from.
+    ``tool`` and ``base`` are X, Y, Z, A, B, C (mm, deg)."""
+    from kr5lib import kuka
+    _check_status_turn(status, turn, where)
+    flange = kuka.tcp_to_flange(kuka.pose_to_matrix(np.array(pose, float)), tool=tool, base=base)
     from .geometry import solve_pose
     try:
         return solve_pose(kuka.matrix_to_pose(flange), status, turn, near)

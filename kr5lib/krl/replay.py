@@ -40,9 +40,9 @@ from . import parse as kp
 from .parse import KrlError
 from .program import Where
 
-__all__ = ["IPO_CYCLE_S", "Log", "Controller", "replay", "replay_text", "KrlError"]
+__all__ = ["IPO_CYCLE_S", "Log", "MotionCollector", "replay", "replay_text", "KrlError"]
 
-from kr5lib.motion import ACC_CP_MAX, ACC_ORI_DEFAULT, IPO_CYCLE_S, VEL_ORI_DEFAULT  # noqa: E402
+from kr5lib.motion import IPO_CYCLE_S, profile_of  # noqa: E402
 MAX_LOOP = 1_000_000
 
 _COMPONENTS = {
@@ -129,13 +129,18 @@ class Log:
     CSV_HEAD = "t_s,A1,A2,A3,A4,A5,A6,X,Y,Z,A,B,C," + ",".join(f"A{i}_meas" for i in range(1, 7))
 
     def csv_text(self):
-        """The log as CSV text: t_s, A1..A6 (deg), X, Y, Z (mm), A, B, C (deg) commanded, then
-        A1_meas..A6_meas (deg) measured, one row per cycle."""
+        """The log as CSV text: a comment line ``# controller profile: ...`` (what the replay
+        assumed of the controller), then the header and one row per cycle: t_s, A1..A6 (deg),
+        X, Y, Z (mm), A, B, C (deg) commanded, then A1_meas..A6_meas (deg) measured."""
         t, axes, pose = self.logged()
         rows = np.column_stack([axes, pose, self.logged_measured()])
         body = np.char.mod("%.4f", np.round(rows, 4) + 0.0)
         tt = np.char.mod("%.6f", t)
         lines = [self.CSV_HEAD] + [",".join(r) for r in np.column_stack([tt, body])]
+        profile = getattr(self, "profile", None)
+        if profile is not None:
+            # the controller data the log was planned with: one comment line before the header
+            lines.insert(0, f"# controller profile: {profile.source}")
         return "\n".join(lines) + "\n"
 
     def to_csv(self, path):
@@ -148,7 +153,7 @@ class Log:
 # ---------------------------------------------------------------------------------------------
 # What the interpreter hands to the controller model
 
-class Controller:
+class MotionCollector:
     """Collects the motions of the program (:mod:`kr5lib.motion` objects) and the RSI calls."""
 
     def __init__(self, start_axes):
@@ -168,10 +173,12 @@ class Controller:
 # The interpreter
 
 class _Interp:
-    def __init__(self, src_module, dat_module, start_axes):
+    def __init__(self, src_module, dat_module, start_axes, profile, config=None):
         self.file = src_module.file
         self.vars = {}
-        self.ctrl = Controller(start_axes)
+        self.profile = profile
+        self.config = config or {}
+        self.ctrl = MotionCollector(start_axes)
         self.current = None if start_axes is None else np.asarray(start_axes, float)
         self.handles = 0
         self._system()
@@ -180,34 +187,44 @@ class _Interp:
 
     def _system(self):
         V = self.vars
+        P = self.profile
         V["$VEL_AXIS"] = Var("INT", [100] * 6, 6)
-        V["$ACC_AXIS"] = Var("INT", [100] * 6, 6)
-        V["$APO"] = Var("APO", Struct("APO", {"CPTP": 100, "CDIS": 10.0, "CORI": 10.0, "CVEL": 100}))
-        V["$VEL"] = Var("VELCP", Struct("VELCP", {"CP": 2.0, "ORI1": VEL_ORI_DEFAULT, "ORI2": VEL_ORI_DEFAULT}))
-        V["$ACC"] = Var("VELCP", Struct("VELCP", {"CP": ACC_CP_MAX, "ORI1": ACC_ORI_DEFAULT, "ORI2": ACC_ORI_DEFAULT}))
+        V["$ACC_AXIS"] = Var("INT", [_round_int(P.acc_axis(100.0))] * 6, 6)
+        V["$APO"] = Var("APO", Struct("APO", dict(zip(("CPTP", "CDIS", "CORI", "CVEL"),
+                                                     (_round_int(P.apo[0]), P.apo[1], P.apo[2], _round_int(P.apo[3]))))))
+        V["$VEL"] = Var("VELCP", Struct("VELCP", {"CP": P.vel_cp, "ORI1": P.vel_ori, "ORI2": P.vel_ori}))
+        V["$ACC"] = Var("VELCP", Struct("VELCP", {"CP": P.acc_cp, "ORI1": P.acc_ori, "ORI2": P.acc_ori}))
         zero = {c: 0.0 for c in _COMPONENTS["FRAME"]}
         V["$TOOL"] = Var("FRAME", Struct("FRAME", zero))
         V["$BASE"] = Var("FRAME", Struct("FRAME", zero))
-        # the tool and base tables of $config.dat, that BAS(#PTP_PARAMS / #CP_PARAMS) load from FDAT_ACT
-        V["TOOL_DATA"] = Var("FRAME", [Struct("FRAME", zero) for _ in range(16)], 16)
-        V["BASE_DATA"] = Var("FRAME", [Struct("FRAME", zero) for _ in range(32)], 32)
+        # the tool, base and load tables of $config.dat, that BAS(#PTP_PARAMS / #CP_PARAMS) load from
+        # FDAT_ACT: known only from a backup, from NAME_config.dat beside the program or from the
+        # program's own assignments (None: unknown to the replay, an error when a motion selects it)
+        tables = {"TOOL_DATA": (16, P.tool_data), "BASE_DATA": (32, P.base_data)}
+        for name, (size, given) in tables.items():
+            given = {**(given or {}), **self.config.get(name, {})}
+            V[name] = Var("FRAME", [Struct("FRAME", dict(zip(_COMPONENTS["FRAME"], given[i + 1])))
+                                    if i + 1 in given else None for i in range(size)], size)
+        load = {c: 0.0 for c in ("M",)}
+        load["M"] = -1.0
+        V["LOAD_DATA"] = Var("LOAD", [Struct("LOAD", load) for _ in range(16)], 16)
+        V["$LOAD"] = Var("LOAD", Struct("LOAD", load))
         V["RSIOK"] = Var("INT", 0, const=True)          # what the RSI 3.x functions return on success
-        V["$H_POS"] = Var("E6AXIS", Struct("E6AXIS", {c: 0.0 for c in _COMPONENTS["E6AXIS"]}))
         for b in ("$BWDSTART", "$STOPMESS"):
             V[b] = Var("BOOL", False)
         V["$ADVANCE"] = Var("INT", 3)
-        pd = Struct("PDAT", {"VEL": 100.0, "ACC": 100.0, "APO_DIST": 100.0})
+        pd = Struct("PDAT", dict(zip(("VEL", "ACC", "APO_DIST"), P.pdefault)))
         V["PDAT_ACT"] = Var("PDAT", Struct("PDAT", pd))
         V["PDEFAULT"] = Var("PDAT", Struct("PDAT", pd))
-        ld = Struct("LDAT", {"VEL": 2.0, "ACC": 100.0, "APO_DIST": 100.0})
+        ld = Struct("LDAT", dict(zip(("VEL", "ACC", "APO_DIST"), P.ldefault)))
         V["LDAT_ACT"] = Var("LDAT", Struct("LDAT", ld))
         V["LDEFAULT"] = Var("LDAT", Struct("LDAT", ld))
         fd = Struct("FDAT", {"TOOL_NO": 0, "BASE_NO": 0, "IPO_FRAME": Enum("BASE"), "POINT2": " "})
         V["FDAT_ACT"] = Var("FDAT", Struct("FDAT", fd))
         V["FHOME"] = Var("FDAT", Struct("FDAT", fd))
-        # KUKA's usual HOME from $config.dat, for programs that use XHOME without declaring it
-        V["XHOME"] = Var("E6AXIS", Struct("E6AXIS", dict(zip(_COMPONENTS["E6AXIS"],
-                                                             [0.0, -90.0, 90.0, 0.0, 0.0, 0.0] + [0.0] * 6))))
+        # the global HOME of $config.dat (KUKA's {0, -90, 90, 0, 0, 0} unless a backup gives it)
+        home = list(P.xhome) if P.xhome is not None else [0.0, -90.0, 90.0, 0.0, 0.0, 0.0]
+        V["XHOME"] = Var("E6AXIS", Struct("E6AXIS", dict(zip(_COMPONENTS["E6AXIS"], home + [0.0] * 6))))
         self.system_names = set(V)
 
     def err(self, msg, line, file=None):
@@ -275,6 +292,7 @@ class _Interp:
             if not isinstance(sec, (int, float)) or isinstance(sec, bool) or not (sec >= 0) or math.isinf(sec):
                 raise self.err(f"WAIT SEC needs a time of at least 0 s, got {sec!r}", st.line, file)
             from kr5lib import motion
+            self._stop_advance()
             self.ctrl.add(motion.Wait(float(sec), Where(file, st.line)))
             return
         if k == "call":
@@ -290,6 +308,14 @@ class _Interp:
             self.motion_cp(st, file)
             return
         raise self.err(f"statement {k!r} is outside the subset this replay models", st.line, file)
+
+    def _stop_advance(self):
+        """A statement that stops the advance run (WAIT, reading $POS_ACT or $AXIS_ACT): the
+        motion before it cannot be approximated, the robot stops at its point."""
+        for m in reversed(self.ctrl.motions):
+            if getattr(m, "approx", None):
+                m.approx = None
+            break
 
     # values ----------------------------------------------------------------------------------
     def _int(self, v, what, line, file):
@@ -371,6 +397,7 @@ class _Interp:
         if name in ("$AXIS_ACT", "$POS_ACT"):
             if self.current is None:
                 raise self.err(f"{name} read before the first motion (the position is unknown)", line, file)
+            self._stop_advance()
             if name == "$AXIS_ACT":
                 val = Struct("E6AXIS", dict(zip(_COMPONENTS["E6AXIS"], list(self.current) + [0.0] * 6)))
             else:
@@ -463,7 +490,22 @@ class _Interp:
         comp = last[1]
         if typ in _COMPONENTS and comp not in _COMPONENTS[typ]:
             raise self.err(f"{typ} has no component {comp} (it has {', '.join(_COMPONENTS[typ])})", line, file)
-        cur[comp] = _component(comp, value, f"{name}.{comp}", self, line, file)
+        v = _component(comp, value, f"{name}.{comp}", self, line, file)
+        if name in _MOTION_VALUES:
+            v = self._check_motion_value(f"{name}.{comp}", v, line, file)
+        cur[comp] = v
+
+    def _check_motion_value(self, label, v, line, file):
+        """$VEL, $ACC and $APO components: a number in the controller's range, or FILE:LINE."""
+        lo, hi, unit = _MOTION_RANGES[label]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise self.err(f"{label} needs a number ({unit}), got {v!r}", line, file)
+        if label == "$VEL.CP":
+            hi = self.profile.vel_cp
+        if not (lo < v <= hi if label not in _CLOSED_LOW else lo <= v <= hi):
+            low = f"{lo:g} (excluded)" if label not in _CLOSED_LOW else f"{lo:g}"
+            raise self.err(f"{label} = {v:g} is outside {low} .. {hi:g} {unit}", line, file)
+        return v
 
     # calls -----------------------------------------------------------------------------------
     def call(self, name, args, line, file, statement=False):
@@ -507,12 +549,15 @@ class _Interp:
         v = vals[0]
         _num(v, f"BAS(#{cmd})", self, line, file)
         V = self.vars
+        P = self.profile
         if cmd == "INITMOV":
+            # bas.src's INITMOV: ACC_PTP(100), VEL_PTP(100), ACC_CP(100), the DEF_ values of $config.dat
             V["$VEL_AXIS"].value = [100] * 6
-            V["$ACC_AXIS"].value = [100] * 6
-            V["$APO"].value.update({"CPTP": 100, "CDIS": 10.0})
-            V["$VEL"].value.update({"CP": 2.0, "ORI1": VEL_ORI_DEFAULT, "ORI2": VEL_ORI_DEFAULT})
-            V["$ACC"].value.update({"CP": ACC_CP_MAX})
+            V["$ACC_AXIS"].value = [_round_int(P.acc_axis(100.0))] * 6
+            V["$APO"].value.update(dict(zip(("CPTP", "CDIS", "CORI", "CVEL"),
+                                            (_round_int(P.apo[0]), P.apo[1], P.apo[2], _round_int(P.apo[3])))))
+            V["$VEL"].value.update({"CP": P.vel_cp, "ORI1": P.vel_ori, "ORI2": P.vel_ori})
+            V["$ACC"].value.update({"CP": P.acc_cp, "ORI1": P.acc_ori, "ORI2": P.acc_ori})
             return None
         if cmd in ("PTP_PARAMS", "VEL_PTP", "ACC_PTP"):
             pct = _round_int(v)
@@ -521,33 +566,44 @@ class _Interp:
             if cmd in ("PTP_PARAMS", "VEL_PTP"):
                 V["$VEL_AXIS"].value = [pct] * 6
             if cmd == "ACC_PTP":
-                V["$ACC_AXIS"].value = [pct] * 6
+                V["$ACC_AXIS"].value = [max(1, _round_int(P.acc_axis(pct)))] * 6
             if cmd == "PTP_PARAMS":
                 pd = V["PDAT_ACT"].value
                 acc = _round_int(pd.get("ACC", 100.0))
                 if not 1 <= acc <= 100:
                     raise self.err(f"PDAT_ACT.ACC {acc} is outside 1..100 %", line, file)
-                V["$ACC_AXIS"].value = [acc] * 6
-                V["$APO"].value["CPTP"] = _round_int(pd.get("APO_DIST", 100.0))
+                # ACC_PTP: $ACC_AXIS = DEF_ACC_PTP * ACC / 100 ($ADAP_ACC #NONE)
+                V["$ACC_AXIS"].value = [max(1, _round_int(P.acc_axis(acc)))] * 6
+                mode = pd.get("APO_MODE")
+                dist = pd.get("APO_DIST", 100.0)
+                if isinstance(mode, str) and mode.upper() == "CDIS":
+                    V["$APO"].value["CDIS"] = self._check_motion_value("$APO.CDIS", float(dist), line, file)
+                else:
+                    V["$APO"].value["CPTP"] = self._check_motion_value("$APO.CPTP", min(_round_int(dist), 100),
+                                                                       line, file)
                 self._frames(line, file)
             return None
         if cmd in ("CP_PARAMS", "VEL_CP"):
             if not 0 < v <= 2.0:
                 raise self.err(f"BAS(#{cmd}, {v:g}) needs a CP speed in (0, 2] m/s", line, file)
-            V["$VEL"].value["CP"] = float(v)
+            V["$VEL"].value["CP"] = min(float(v), P.vel_cp)
             if cmd == "CP_PARAMS":
                 ld = V["LDAT_ACT"].value
                 acc = float(ld.get("ACC", 100.0))
                 if not 0 < acc <= 100:
                     raise self.err(f"LDAT_ACT.ACC {acc:g} is outside 1..100 %", line, file)
-                V["$ACC"].value["CP"] = ACC_CP_MAX * acc / 100.0
-                V["$APO"].value["CDIS"] = float(ld.get("APO_DIST", 10.0))
+                # ACC_CP: $ACC.CP, $ACC.ORI1/2 = DEF_ACC_CP, DEF_ACC_ORI1/2 * ACC / 100
+                V["$ACC"].value.update({"CP": P.acc_cp * acc / 100.0, "ORI1": P.acc_ori * acc / 100.0,
+                                        "ORI2": P.acc_ori * acc / 100.0})
+                V["$APO"].value["CDIS"] = self._check_motion_value("$APO.CDIS", float(ld.get("APO_DIST", 10.0)),
+                                                                   line, file)
                 self._frames(line, file)
             return None
         if cmd == "ACC_CP":
             if not 0 < v <= 100:
                 raise self.err(f"BAS(#ACC_CP, {v:g}) is outside 1..100 %", line, file)
-            V["$ACC"].value["CP"] = ACC_CP_MAX * v / 100.0
+            V["$ACC"].value.update({"CP": P.acc_cp * v / 100.0, "ORI1": P.acc_ori * v / 100.0,
+                                    "ORI2": P.acc_ori * v / 100.0})
             return None
         raise self.err(f"BAS(#{cmd}, ...) is outside the subset this replay models", line, file)
 
@@ -560,6 +616,10 @@ class _Interp:
             if not 0 <= n <= tab.size:
                 raise self.err(f"FDAT_ACT.{comp} {n} is outside 0..{tab.size}", line, file)
             frame = tab.value[n - 1] if n else {c: 0.0 for c in _COMPONENTS["FRAME"]}
+            if frame is None:
+                raise self.err(f"FDAT_ACT.{comp} {n} selects {table}[{n}], which this replay does not know: give the "
+                               f"robot's backup (--backup DIR with its $config.dat) or keep the NAME_config.dat "
+                               "that generate wrote beside the program", line, file)
             self.vars[target].value = Struct("FRAME", frame)
 
     def rsi(self, name, args, line, file):
@@ -591,11 +651,6 @@ class _Interp:
         return Enum("RSIOK") if name.startswith("ST_") else 0
 
     # motions ---------------------------------------------------------------------------------
-    def _frame(self, name):
-        from kr5lib import kuka
-        f = self.vars[name].value
-        return kuka.pose_to_matrix(np.array([float(f.get(c, 0.0)) for c in _COMPONENTS["FRAME"]]))
-
     def _frames6(self):
         """$TOOL and $BASE as (X, Y, Z, A, B, C) tuples."""
         return tuple(tuple(float(self.vars[n].value.get(c, 0.0)) for c in _COMPONENTS["FRAME"])
@@ -604,17 +659,16 @@ class _Interp:
     def _apo(self):
         from kr5lib import motion
         a = self.vars["$APO"].value
-        return motion.Apo(float(a.get("CPTP", 100)), float(a.get("CDIS", 10.0)), float(a.get("CORI", 10.0)),
-                          float(a.get("CVEL", 100)))
+        return motion.Apo(float(a["CPTP"]), float(a["CDIS"]), float(a["CORI"]), float(a["CVEL"]))
 
     def _pos_act(self):
         from kr5lib import kuka
-        T = np.linalg.inv(self._frame("$BASE")) @ kuka.forward_matrix(self.current) @ self._frame("$TOOL")
-        p = kuka.matrix_to_pose(T)
+        tool, base = self._frames6()
+        p = kuka.matrix_to_pose(kuka.flange_to_tcp(kuka.forward_matrix(self.current), tool=tool, base=base))
         S, Tn = kuka.status_turn(self.current)
         return Struct("E6POS", dict(zip(_COMPONENTS["E6POS"], list(map(float, p)) + [int(S), int(Tn)] + [0.0] * 6)))
 
-    def _target_axes(self, val, line, file, what):
+    def _target_axes(self, val, line, file, what, cp=False):
         from kr5lib import kuka
         if not isinstance(val, Struct):
             raise self.err(f"{what} needs a point (AXIS, E6AXIS, POS, E6POS or FRAME), got {val!r}", line, file)
@@ -632,9 +686,13 @@ class _Interp:
                 raise self.err("the first motion to a pose needs X, Y, Z, A, B and C", line, file)
             cur = self._pos_act() if self.current is not None else {}
             pose = np.array([float(val[c]) if c in val else float(cur[c]) for c in _COMPONENTS["FRAME"]])
-            flange = self._frame("$BASE") @ kuka.pose_to_matrix(pose) @ np.linalg.inv(self._frame("$TOOL"))
+            tool, base = self._frames6()
+            flange = kuka.tcp_to_flange(kuka.pose_to_matrix(pose), tool=tool, base=base)
             S = val.get("S")
             T = val.get("T")
+            if cp and self.current is not None:
+                # a LIN or CIRC ignores S and T: it keeps the status of its start
+                S, T = int(kuka.status_turn(self.current)[0]), None
             from .geometry import solve_pose
             try:
                 axes = solve_pose(kuka.matrix_to_pose(flange), S, T, self.current)
@@ -677,13 +735,15 @@ class _Interp:
             aux_e, target, approx = st.parts
             aux = self.eval(aux_e, line, file)
         tval = self.eval(target, line, file)
-        end_axes = self._target_axes(tval, line, file, kind)
+        end_axes = self._target_axes(tval, line, file, kind, cp=True)
         extra = {}
         if aux is not None:
             if not isinstance(aux, Struct) or not {"X", "Y", "Z"} <= set(aux):
                 raise self.err("CIRC needs an auxiliary point with X, Y, Z", line, file)
             extra["aux_mm"] = tuple(float(aux.get(c, 0.0)) for c in _COMPONENTS["FRAME"])
         which = next((a for a in ("C_DIS", "C_ORI", "C_VEL") if a in approx), None)
+        if aux is not None and not isinstance(aux, Struct):
+            raise self.err("CIRC needs an auxiliary point", line, file)
         tool, base = self._frames6()
         V, A = self.vars["$VEL"].value, self.vars["$ACC"].value
         cls = motion.Lin if kind == "LIN" else motion.Circ
@@ -691,6 +751,15 @@ class _Interp:
                           which, self._apo(), tool, base, Where(file, line), **extra))
         self.current = end_axes.copy()
 
+
+_MOTION_VALUES = {"$VEL", "$ACC", "$APO"}
+_MOTION_RANGES = {
+    "$VEL.CP": (0.0, 2.0, "m/s"), "$VEL.ORI1": (0.0, 1000.0, "deg/s"), "$VEL.ORI2": (0.0, 1000.0, "deg/s"),
+    "$ACC.CP": (0.0, 10.0, "m/s^2"), "$ACC.ORI1": (0.0, 10000.0, "deg/s^2"), "$ACC.ORI2": (0.0, 10000.0, "deg/s^2"),
+    "$APO.CPTP": (1, 100, "% of $APO_DIS_PTP"), "$APO.CDIS": (0.0, 10000.0, "mm"), "$APO.CORI": (0.0, 180.0, "deg"),
+    "$APO.CVEL": (1, 100, "% of the programmed speed"),
+}
+_CLOSED_LOW = {"$APO.CPTP", "$APO.CVEL"}
 
 _ARITH = {"+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b,
           "/": lambda a, b: a / b, "<": lambda a, b: a < b, ">": lambda a, b: a > b,
@@ -765,8 +834,10 @@ def _component(comp, v, name, interp, line, file):
 # ---------------------------------------------------------------------------------------------
 
 def replay_text(src_text, dat_text=None, src_file="NAME.src", dat_file="NAME.dat", start_axes=None,
-                controller="krc2"):
-    """Replay KRL given as text; see :func:`replay`."""
+                controller="krc2", profile=None, config=None):
+    """Replay KRL given as text; see :func:`replay`. ``config``: the tables of a NAME_config.dat
+    (:func:`kr5lib.krl.backup.read_config_lines`)."""
+    profile = profile_of(controller, profile)
     src = kp.parse_module(src_text, src_file)
     if src.kind != "DEF":
         raise KrlError(f"{src_file} is a data list (DEFDAT), not a program", Where(src_file, 1))
@@ -778,17 +849,20 @@ def replay_text(src_text, dat_text=None, src_file="NAME.src", dat_file="NAME.dat
         if dat.name != src.name:
             raise KrlError(f"DEFDAT {dat.name} does not belong to DEF {src.name} (the names must be equal)",
                            Where(dat_file, 1))
-    interp = _Interp(src, dat, start_axes)
+    interp = _Interp(src, dat, start_axes, profile, config)
     interp.run_block(src.body, src_file)
     return _sample(interp, src_file, controller)
 
 
-def replay(src_path, start_axes=None, controller="krc2"):
+def replay(src_path, start_axes=None, controller="krc2", profile=None):
     """Read NAME.src and the NAME.dat beside it, run them through the controller model: a :class:`Log`.
 
     ``start_axes`` (deg) is where the robot stands when the program starts; by default the
     program's first motion decides it (the BCO run brings the robot there first, not logged).
     ``controller`` is "krc2" (KSS 5.x, default) or "krc4" (KSS 8.x), see :class:`kr5lib.motion.Controller`.
+    ``profile``: the controller's data (:class:`kr5lib.motion.Profile`, e.g. from
+    :func:`kr5lib.krl.backup.read_backup`); by default the controller's defaults, with the tools and
+    bases of the NAME_config.dat beside NAME.src when generate wrote one.
     Every error is a :class:`KrlError` ``FILE:LINE: what is wrong``.
     """
     src_path = os.fspath(src_path)
@@ -802,24 +876,27 @@ def replay(src_path, start_axes=None, controller="krc2"):
         if c_ext.lower() == ".dat" and c_stem.lower() == os.path.basename(stem).lower():
             dat_path = os.path.join(folder, cand)
     dat_text = _read(dat_path, os.path.basename(dat_path)) if dat_path else None
+    config = None
+    cfg_path = stem + "_config.dat"
+    if profile is None and os.path.isfile(cfg_path):
+        from .backup import read_config_lines
+        try:
+            config = read_config_lines(_read(cfg_path, os.path.basename(cfg_path)), os.path.basename(cfg_path))
+        except KrlError:
+            raise
+        except kp.ProgramError as exc:
+            raise KrlError(exc.message, exc.where) from None
     return replay_text(src_text, dat_text, src_file, os.path.basename(dat_path) if dat_path else "NAME.dat",
-                       start_axes, controller)
+                       start_axes, controller, profile, config)
 
 
 def _read(path, shown):
     try:
-        with open(path, "rb") as fh:
-            raw = fh.read()
-    except OSError as exc:
-        raise KrlError(f"cannot read the file: {exc.strerror}", Where(shown, 0)) from None
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError:
-        try:
-            return raw.decode("cp1252")
-        except UnicodeDecodeError as exc:
-            line = raw[:exc.start].count(b"\n") + 1
-            raise KrlError("the bytes here are not text", Where(shown, line)) from None
+        return kp.read_program_file(path, shown)
+    except KrlError:
+        raise
+    except kp.ProgramError as exc:
+        raise KrlError(exc.message, exc.where) from None
 
 
 def _sample(interp, file, controller="krc2"):
@@ -829,7 +906,7 @@ def _sample(interp, file, controller="krc2"):
     if start is None:
         start = interp.current if interp.current is not None else np.asarray(kuka.HOME, float)
     try:
-        smp = motion.Controller(controller).plan(ctrl.motions, start)
+        smp = motion.Controller(controller, interp.profile).plan(ctrl.motions, start)
     except motion.MotionError as exc:
         raise KrlError(exc.message, exc.where) from None
     t = smp.t
@@ -845,6 +922,7 @@ def _sample(interp, file, controller="krc2"):
     log = Log(t, smp.axes, smp.axes_vel, smp.pose, smp.line, rsi, smp.targets, ctrl.warnings + smp.warnings,
               file, smp.axes_meas)
     log._end = smp.duration
+    log.profile = interp.profile
     log.samples = smp
     log.motions = ctrl.motions
     return log

@@ -84,14 +84,15 @@ def cycloid_error(log, q0, qf, duration, t0, axis=None):
 def read_log_csv(text, measured=False):
     """The RSI-like CSV (:meth:`kr5lib.krl.replay.Log.csv_text`) back as (t (N,), axes (N, 6), pose (N, 6)),
     the commanded values; with ``measured`` also the measured axes (N, 6) (NaN for a log without them).
+    Lines starting with ``#`` (the controller profile the log was planned with) are skipped.
 
     >>> t, q, p, m = read_log_csv("t_s,A1,A2,A3,A4,A5,A6,X,Y,Z,A,B,C\\n0,1,2,3,4,5,6,7,8,9,10,11,12\\n", measured=True)
     >>> q.tolist(), bool(np.isnan(m).all())
     ([[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]], True)
     """
-    rows = [r for r in text.splitlines() if r.strip()]
+    rows = [r for r in text.splitlines() if r.strip() and not r.startswith("#")]     # '#': comment lines
     if not rows or not rows[0].startswith("t_s,"):
-        raise ValueError("not a replay log: the first line must be t_s,A1,...")
+        raise ValueError("not a replay log: the header line must be t_s,A1,...")
     cols = rows[0].split(",")
     data = np.array([[float(v) for v in r.split(",")] for r in rows[1:]]).reshape(-1, len(cols))
     if measured:
