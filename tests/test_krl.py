@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kr5lib import kuka
+from kr5lib import kuka, motion
 from kr5lib.krl import emit, inputfmt
 from kr5lib.krl import program as pm
 from kr5lib.krl.__main__ import main
@@ -82,7 +82,7 @@ def test_an_error_in_a_cr_or_crlf_file_names_its_own_line(newline, tmp_path):
     with pytest.raises(ProgramError) as exc:
         inputfmt.read_input(f)
     assert str(exc.value).startswith(f"{f}:3: A3 = 170 deg")
-    f.write_bytes(newline.join(["HOME AXIS 0 -90 90 0 0 0", "WAIT SEC 1", "WAIT SEC \xff"]).encode("latin-1"))
+    f.write_bytes(newline.join(["HOME AXIS 0 -90 90 0 0 0", "WAIT SEC 1", "WAIT SEC \x81"]).encode("latin-1"))
     with pytest.raises(ProgramError, match=r":3: not a text file"):
         inputfmt.read_input(f)
 
@@ -136,7 +136,8 @@ def test_golden_files(folder, input_name, name, form, controller, tmp_path, caps
         (GOLDEN / folder).mkdir(parents=True, exist_ok=True)
         for fname, data in got.items():
             (GOLDEN / folder / fname).write_bytes(data)
-    assert sorted(got) == [f"{name}.dat", f"{name}.src"]
+    # a program that selects a tool or base comes with the $config.dat lines it was checked with
+    assert sorted(got) == [f"{name}.dat", f"{name}.src"] + ([f"{name}_config.dat"] if "all_commands" in folder else [])
     for fname, data in got.items():
         want = (GOLDEN / folder / fname).read_bytes()
         if data != want:
@@ -262,6 +263,13 @@ def _all_commands(controller):
     return emit.emit(inputfmt.read_input(DATA / "all_commands.txt", name="ALL_COMMANDS"), controller)
 
 
+def _config(program):
+    """The tool and base tables of the NAME_config.dat generate writes beside the program."""
+    from kr5lib.krl.backup import read_config_lines
+    text = emit.config_snippet(program)
+    return None if text is None else read_config_lines(text, "NAME_config.dat")
+
+
 @pytest.mark.parametrize("controller", ["krc2", "krc4"])
 def test_every_data_list_holds_every_field_its_controller_writes(controller):
     _, dat = _all_commands(controller)
@@ -280,7 +288,8 @@ def test_every_data_list_holds_every_field_its_controller_writes(controller):
 def test_every_motion_selects_its_data_and_the_fdat_the_tool_in_use(controller):
     src, dat = _all_commands(controller)
     lines = [ln.strip() for ln in src.split("\r\n")]
-    tool_line = lines.index("TOOL_DATA[1]={X 100.0,Y 0.0,Z 0.0,A 0.0,B 0.0,C 0.0}")
+    tool_line = next(i for i, ln in enumerate(lines) if ln.startswith("; TOOL 1: the motions below select TOOL_DATA[1]"))
+    assert "TOOL_DATA[1]={X 100.0,Y 0.0,Z 0.0,A 0.0,B 0.0,C 0.0}" in lines[tool_line]     # told, not assigned
     fdats = dict(re.findall(r"DECL FDAT (\w+)=\{TOOL_NO (\d+),", dat))
     bas = [i for i, ln in enumerate(lines) if ln.startswith("BAS(#")]
     assert len(bas) == 10                     # HOME, 3 PTP, 2 LIN, CIRC, 2 cycloids, GO HOME
@@ -368,7 +377,9 @@ def test_an_approximated_lin_is_written_as_each_controller_writes_it():
 
 def test_both_controllers_programs_replay_to_the_same_motion():
     from kr5lib.krl import replay
-    logs = [replay.replay_text(*_all_commands(c), "ALL_COMMANDS.src", "ALL_COMMANDS.dat") for c in ("krc2", "krc4")]
+    cfg = _config(inputfmt.read_input(DATA / "all_commands.txt", name="ALL_COMMANDS"))
+    logs = [replay.replay_text(*_all_commands(c), "ALL_COMMANDS.src", "ALL_COMMANDS.dat", config=cfg,
+                               profile=motion.PROFILES["krc2"]) for c in ("krc2", "krc4")]
     assert logs[0].t.shape == logs[1].t.shape
     assert np.abs(logs[0].axes - logs[1].axes).max() == 0 and np.abs(logs[0].pose - logs[1].pose).max() == 0
     assert logs[0].rsi.sum() == logs[1].rsi.sum() > 0
@@ -380,7 +391,7 @@ def test_a_tool_frame_moves_the_logged_tcp_by_the_tool(tmp_path):
     logs = {}
     for label, tool in (("none", ""), ("tool", "TOOL FRAME 0 0 100 0 0 0\n")):
         p = inputfmt.parse_input(base + tool + "TRAP AXIS 10 -80 100 0 30 0 50\n", name="TL")
-        logs[label] = replay.replay_text(*emit.emit(p, "krc4"), "TL.src", "TL.dat")
+        logs[label] = replay.replay_text(*emit.emit(p, "krc4"), "TL.src", "TL.dat", config=_config(p))
     a, b = logs["none"], logs["tool"]
     assert np.allclose(a.axes[-1], b.axes[-1])
     d = np.linalg.norm(a.pose[-1, :3] - b.pose[-1, :3])
@@ -612,9 +623,9 @@ def test_replay_on_the_command_line_takes_the_controller(controller, tmp_path, c
     seen = []
     real = rp.replay
 
-    def spy(path, start_axes=None, controller="krc2"):
+    def spy(path, start_axes=None, controller="krc2", profile=None):
         seen.append(controller)
-        return real(path, start_axes, controller)
+        return real(path, start_axes, controller, profile)
 
     monkeypatch.setattr(rp, "replay", spy)
     assert main(["replay", str(src), "-o", str(log_csv), "--controller", controller]) == 0
@@ -637,7 +648,7 @@ def test_replay_help_names_the_19_columns_of_the_log(capsys):
                                          + [f"A{i}_meas" for i in range(1, 7)])
 
 
-def test_a_lin_target_read_back_from_the_dat_reaches_the_taught_axes(monkeypatch):
+def test_a_pose_target_read_back_from_the_dat_reaches_the_taught_axes(monkeypatch):
     """A4 = A6 = 0 taught; the .dat's 6 decimals put them 1e-7 below 0, which kuka's arithmetic
     tolerance reads as T bits 3 and 5 set: the replay still ends on the taught axes, because it
     asks kuka with the read-back tolerance, and only then."""
@@ -646,7 +657,7 @@ def test_a_lin_target_read_back_from_the_dat_reaches_the_taught_axes(monkeypatch
     S, T = kuka.status_turn(q)
     with pytest.raises(kuka.KinematicsError):
         kuka.inverse(kuka.forward(q).round(6), S, T, near=q)
-    src, dat = emit.emit(Program("RB").home(kuka.HOME).lin(kuka.forward(q), S, T, 0.2).go_home())
+    src, dat = emit.emit(Program("RB").home(kuka.HOME).ptp_pose(kuka.forward(q), S, T, 50).go_home())
     log = rp.replay_text(src, dat, "RB.src", "RB.dat")
     reached = log.targets[1][1]
     np.testing.assert_allclose(reached, q, atol=1e-4)

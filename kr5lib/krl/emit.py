@@ -63,8 +63,10 @@ The cycloid of seed 4.2.3 (eq. 4.5-4.6) is written in one of two forms:
 >>> src, dat = emit(Program("DEMO").home([0, -90, 90, 0, 0, 0]).ptp([10, -90, 90, 0, 0, 0], 50))
 >>> src.splitlines()[4]
 'DEF DEMO( )'
->>> [l for l in dat.splitlines() if l.startswith("DECL E6AXIS")][0][:40]
-'DECL E6AXIS XHOME={A1 0.0,A2 -90.0,A3 90'
+>>> [l.strip() for l in src.splitlines() if l.strip().startswith("PTP X")]   # XHOME: the global one of $config.dat
+['PTP XHOME', 'PTP XP1']
+>>> [l for l in dat.splitlines() if "HOME" in l or "TOOL_DATA" in l or "H_POS" in l]
+[]
 >>> [l for l in dat.splitlines() if l.startswith("DECL PDAT PPDAT1")]
 ['DECL PDAT PPDAT1={VEL 50.0,ACC 100.0,APO_DIST 100.0}']
 >>> [l for l in emit(Program("DEMO").home([0, -90, 90, 0, 0, 0]).ptp([10, -90, 90, 0, 0, 0], 50),

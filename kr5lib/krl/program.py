@@ -494,7 +494,7 @@ class Program:
 
         >>> s = Program("DEMO").home([0, -90, 90, 0, 0, 0]).ptp([30, -90, 90, 0, 0, 0], 50).plan()
         >>> round(s.duration, 4), int(s.line.max())
-        (0.4375, 0)
+        (0.5625, 0)
         """
         from kr5lib import motion
         profile = motion.profile_of(controller, profile)

@@ -26,8 +26,8 @@ What the interpreter itself decides:
 >>> from kr5lib.krl.emit import emit
 >>> src, dat = emit(Program("DEMO").home([0, -90, 90, 0, 0, 0]).ptp([30, -90, 90, 0, 0, 0], 50))
 >>> log = replay_text(src, dat, "DEMO.src", "DEMO.dat")
->>> float(log.axes[-1, 0]), round(log.duration, 4)      # 30 deg at 96 deg/s, ramps of 0.125 s
-(30.0, 0.4375)
+>>> float(log.axes[-1, 0]), round(log.duration, 4)      # 30 deg at 96 deg/s, ramps of 0.25 s ($ACC_AXIS 50 %)
+(30.0, 0.5625)
 """
 from __future__ import annotations
 
