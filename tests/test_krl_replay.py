@@ -87,10 +87,10 @@ def test_a_replayed_ptp_ends_on_target_at_the_time_the_profile_predicts(vel, tmp
     q0 = np.array([0, -90, 90, 0, 30, 0.0])
     q1 = np.array([40, -60, 70, 90, -30, 180.0])
     log = replay_program(Program("P").home(q0).ptp(q1, vel), tmp_path)
-    tm = trajectory.ptp_timing(q0, q1, vel, 100)
+    tm = trajectory.ptp_timing(q0, q1, vel, 50)     # PDAT ACC 100 %: $ACC_AXIS = DEF_ACC_PTP = 50 %
     assert log.duration == pytest.approx(tm.duration, abs=1e-12)
     assert np.allclose(log.axes[-1], q1, atol=1e-12)
-    ref = trajectory.ptp_sync(q0, q1, log.t, vel, 100)
+    ref = trajectory.ptp_sync(q0, q1, log.t, vel, 50)
     assert np.allclose(log.axes, ref.q, atol=1e-9)
     moving = log.t < tm.duration - CYCLE
     assert (np.abs(log.axes[moving] - q1).max(axis=1) > 0).all()
@@ -204,7 +204,7 @@ def test_int_division_and_real_to_int_rounding_follow_krl():
     ("BAS(#TOOL, 1)", 2, "outside the subset"),
     ("PTP {A1 0, A2 -90, A3 90, A4 0, A5 0, A6 0}\nLIN {X 3000, Y 0, Z 0, A 0, B 0, C 0}", 3, "out of reach"),
     ("DECL REAL R\nR = 1/0", 3, "division by zero"),
-    ("PTP {A1 0, A2 -90, A3 90, A4 0, A5 0, A6 0} C_VEL", 2, "outside the approximations"),
+    ("PTP {A1 0, A2 -90, A3 90, A4 0, A5 0, A6 0} C_VEL", 2, "a PTP is approximated with C_PTP"),
     ("PTP {A1 0, A2 -90, A3 90, A4 0, A5 0, A6 0} C_DIS", 2, "without C_PTP"),
     ("PTP {A1 0, A2 -90, A3 90, A4 0, A5 0, A6 0}\nLIN {X 900, Y 0, Z 1100} C_PTP", 3, "approximated with C_DIS"),
     ("DECL REAL R\nR = 1.0E300 * 1.0E300", 3, "overflows"),
@@ -221,10 +221,10 @@ def test_the_replay_misses_a_via_point_as_verify_via_point_blend_says(tmp_path):
     log = replay_program(Program("VB").home(q0).ptp(q1, 40, approx=True).ptp(q2, 60), tmp_path)
     v1 = trajectory.ptp_timing(q0, q1, 40, 100, amax=np.full(6, 1e15)).velocity
     v2 = trajectory.ptp_timing(q1, q2, 60, 100, amax=np.full(6, 1e15)).velocity
-    blend = verify.via_point_blend(v1, v2, trajectory.axis_amax())
+    blend = verify.via_point_blend(v1, v2, trajectory.axis_amax() * 0.5)      # $ACC_AXIS 50 %
     assert log.targets[1][4] == pytest.approx(blend.miss_deg.max(), rel=1e-9)
     # at the via point's time every axis is off by its own miss (the plan evaluated off the 12 ms grid)
-    run = [motion.Ptp(q1, 40, 100, "C_PTP"), motion.Ptp(q2, 60, 100)]
+    run = [motion.Ptp(q1, 40, 50, "C_PTP"), motion.Ptp(q2, 60, 50)]
     sampler, times, _ = motion._chain(q0, run, trajectory.axis_vmax(), trajectory.axis_amax())
     pos, _ = sampler(np.array([times[1]]))
     assert np.allclose(np.abs(pos[0] - q1), blend.miss_deg, atol=1e-9)
@@ -243,6 +243,8 @@ def test_the_log_as_csv_and_arrays(tmp_path):
     out = tmp_path / "log.csv"
     assert main(["replay", str(SEED_A / "KUKASRC.src"), "-o", str(out)]) == 0
     rows = out.read_text().splitlines()
+    assert rows[0] == "# controller profile: KR C2, KSS 5.x defaults (docs/kr5-arc.md)"
+    rows = rows[1:]
     assert rows[0] == "t_s,A1,A2,A3,A4,A5,A6,X,Y,Z,A,B,C,A1_meas,A2_meas,A3_meas,A4_meas,A5_meas,A6_meas"
     data = np.array([[float(v) for v in r.split(",")] for r in rows[1:]])
     log = replay.replay(SEED_A / "KUKASRC.src")

@@ -19,13 +19,21 @@ CYCLE = motion.IPO_CYCLE_S
 class Unplanned(Program):
     """A program whose KRL is written without the controller model's checks (to see what replay says)."""
 
-    def resolve(self, plan=True, controller="krc2"):
-        return Program.resolve(self, plan=False, controller=controller)
+    def resolve(self, plan=True, controller="krc2", profile=None):
+        return Program.resolve(self, plan=False, controller=controller, profile=profile)
 
 
-def krl_of(p):
-    src, dat = emit.emit(p)
-    return replay.replay_text(src, dat, f"{p.name}.src", f"{p.name}.dat")
+def krl_of(p, profile=None):
+    """Write the program's KRL and replay it, with the tools and bases of its NAME_config.dat."""
+    from kr5lib.krl.backup import read_config_lines
+    src, dat = emit.emit(p, profile=profile)
+    snippet = emit.config_snippet(p, profile)
+    config = read_config_lines(snippet, "C.dat") if snippet else None
+    return replay.replay_text(src, dat, f"{p.name}.src", f"{p.name}.dat", profile=profile, config=config)
+
+
+VAR_ALL = motion.PROFILES["krc2"].replace(cp_vel_type="#VAR_ALL")
+"""A KR C2 whose $custom.dat says $CP_VEL_TYPE=#VAR_ALL: the path is slowed at an axis limit."""
 
 
 def _pose_near(current, offset, tool, base):
@@ -266,7 +274,8 @@ def _near_wrist_lin(a5_deg, vel=0.5):
 
 
 def test_a_lin_near_the_wrist_singularity_is_slowed_within_the_axis_speeds_and_says_why():
-    fast = _near_wrist_lin(5.0).plan()
+    # orientation limits well above the path's, so that only A4 slows it
+    fast = _near_wrist_lin(5.0).plan(profile=VAR_ALL.replace(vel_ori=400.0, acc_ori=1000.0))
     assert len(fast.warnings) == 1
     note = fast.warnings[0]
     assert "slowed to" in note and "A4" in note and "wrist singularity" in note and "s after its start" in note
@@ -275,6 +284,16 @@ def test_a_lin_near_the_wrist_singularity_is_slowed_within_the_axis_speeds_and_s
     assert speed[3] > 0.9 * kuka.VMAX[3]                  # A4 at its limit: slowed only as much as needed
     far = Program("F").home([0, -60, 80, 0, 60, 0]).lin(kuka.forward([0, -40, 80, 0, 40, 0]), 2, 2, 0.5).plan()
     assert far.warnings == []
+    # the same LIN with the controller's default $CP_VEL_TYPE #CONSTANT: refused by generate and replay alike
+    p = _near_wrist_lin(5.0)
+    p.commands[-1] = replace(p.commands[-1], where=pm.Where("W.txt", 2))
+    with pytest.raises(ProgramError) as gen:
+        p.resolve()
+    with pytest.raises(KrlError) as rep:
+        krl_of(Unplanned("W", p.commands))
+    assert str(gen.value).startswith("W.txt:2: LIN would need A4 at") and "#CONSTANT" in gen.value.message
+    assert gen.value.message == rep.value.message and "s after its start" in rep.value.message
+    krl_of(Unplanned("W", p.commands), profile=VAR_ALL)          # and accepted where the backup says #VAR_ALL
 
 
 def test_the_near_singular_lin_is_refused_by_generate_and_replay_with_axis_time_and_reason():
@@ -434,7 +453,8 @@ def test_the_animation_moves_as_the_generated_program_replays():
     m = viz.sample_moves([viz.LIN(P1, speed_mm_s=400), viz.PTP(start, vel_pct=60)], start)
     S, T = _st_of(P1, start, (0,) * 6, (0,) * 6)             # A1 turns negative on the way: T 3
     p = Program("V").home(start).lin(P1.round(6), S, T, 0.4).ptp(start, 60)
-    log = krl_of(p)
+    # the animation plans its PTP at $ACC_AXIS 100 %: a controller whose DEF_ACC_PTP is 100
+    log = krl_of(p, profile=motion.PROFILES["krc2"].replace(def_acc_ptp=100.0))
     n = min(len(m.t), len(log.t))
     assert abs(len(m.t) - len(log.t)) <= 1
     assert np.allclose(m.axes_deg[:n], log.axes[:n], atol=1e-3)

@@ -65,7 +65,7 @@ The cycloid of seed 4.2.3 (eq. 4.5-4.6) is written in one of two forms:
 'DEF DEMO( )'
 >>> [l.strip() for l in src.splitlines() if l.strip().startswith("PTP X")]   # XHOME: the global one of $config.dat
 ['PTP XHOME', 'PTP XP1']
->>> [l for l in dat.splitlines() if "HOME" in l or "TOOL_DATA" in l or "H_POS" in l]
+>>> [l for l in dat.splitlines() if "XHOME" in l or "TOOL_DATA" in l or "H_POS" in l]
 []
 >>> [l for l in dat.splitlines() if l.startswith("DECL PDAT PPDAT1")]
 ['DECL PDAT PPDAT1={VEL 50.0,ACC 100.0,APO_DIST 100.0}']
