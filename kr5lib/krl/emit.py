@@ -83,7 +83,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import program as pm
-from .numbers import TWO_PI_TEXT, _vel_divisors, _vmax, cycloid_levels, cycloid_steps, fmt_real, whole_percent
+from .numbers import (TWO_PI_TEXT, _vel_divisors, _vmax, cycloid_end_wait, cycloid_levels, cycloid_steps, fmt_real,
+                      whole_percent)
 
 __all__ = ["emit", "write_program", "config_snippet", "fmt_real", "whole_percent", "cycloid_steps", "cycloid_levels", "TWO_PI_TEXT",
            "HEADER", "Controller", "CONTROLLERS", "MAX_PROGRAM_BYTES"]
@@ -366,12 +367,13 @@ def emit(program: "pm.Program", controller="krc2", profile=None, write_frames=Fa
                      "  BAS(#PTP_PARAMS,100)"]
             start6 = np.array([float(fmt_real(v)) for v in r.start_deg])      # as the .dat holds it
             wait, pts, pct = cycloid_levels(start6, cmd.axes_deg, T, steps)
+            end_wait = cycloid_end_wait(start6, cmd.axes_deg, T, steps)
             lead = int(np.argmax(np.abs(np.asarray(cmd.axes_deg) - start6) / _vmax())) + 1
             dl = f"ABS(CYC_DEL.A{lead})"
             if len(pts) == 1:
                 body.append(f"  PTP XP{k}")
             elif form_ == "loop":
-                body += [f"  N = {steps}", f"  T = {fmt_real(T)}", "  N1 = N", "  CYC_F = 0.0", "  CYC_W = 0.0"]
+                body += [f"  N = {steps}", f"  T = {fmt_real(T)}", "  N1 = N", "  CYC_F = 0.0", "  CYC_W = 0.0", "  CYC_S = 0"]
                 body += [f"  CYC_DEL.A{j} = XP{k}.A{j}-{start_point}.A{j}" for j in range(1, 7)]
                 body += ["  FOR I = 1 TO N1 - 1",
                          f"    TMP_RL1 = I/N - SIN(I*360.0/N)/{TWO_PI_TEXT}",
@@ -389,12 +391,19 @@ def emit(program: "pm.Program", controller="krc2", profile=None, write_frames=Fa
                          "    ELSE",
                          "      IF CYC_F == 0.0 THEN",
                          "        CYC_W = CYC_W + T/N",
+                         "      ELSE",
+                         "        CYC_S = CYC_S + 1",
                          "      ENDIF",
                          "    ENDIF",
                          "  ENDFOR",
                          f"  J = (1.0 - CYC_F)*{dl}*N/T/{vdiv[lead - 1]:g}",
                          "  IF J < 1 THEN",
                          "    J = 1",
+                         "  ENDIF",
+                         "  ; stand for the steps left out, so that the target is reached at T",
+                         f"  CYC_W = (1 + CYC_S)*T/N - ABS(1.0 - CYC_F)*{dl}/(J*{vdiv[lead - 1]:g})",
+                         "  IF CYC_W > 0.0 THEN",
+                         "    WAIT SEC CYC_W",
                          "  ENDIF",
                          f"  $VEL_AXIS[{lead}] = J",
                          f"  PTP XP{k}"]
@@ -410,6 +419,8 @@ def emit(program: "pm.Program", controller="krc2", profile=None, write_frames=Fa
                         dat.append(f"DECL E6AXIS XP{k}_{i + 1}={_axis_value(pts[i])}")
                         body.append(f"  PTP XP{k}_{i + 1} C_PTP")
                     else:
+                        if end_wait > 0:
+                            body.append(f"  WAIT SEC {fmt_real(end_wait)}")
                         body.append(f"  PTP XP{k}")
             body.append(";ENDFOLD (PTP CYCLOID)")
             last_axis_point = f"XP{k}"
@@ -447,7 +458,7 @@ def emit(program: "pm.Program", controller="krc2", profile=None, write_frames=Fa
 
     decls = []
     if has_loop:
-        decls += ["  DECL INT I, J, N1", "  DECL REAL TMP_RL1, TMP_RL2, N, T, CYC_F, CYC_W", "  DECL AXIS CYC_PT, CYC_DEL"]
+        decls += ["  DECL INT I, J, N1, CYC_S", "  DECL REAL TMP_RL1, TMP_RL2, N, T, CYC_F, CYC_W", "  DECL AXIS CYC_PT, CYC_DEL"]
     if has_rsi and ctrl.rsi == 2:
         decls += ["  DECL RSIERR RSI_RET", "  DECL INT hMonitor, hAxis, hPos, PORT, CYCLE", "  DECL CHAR IP[16]"]
     elif has_rsi:

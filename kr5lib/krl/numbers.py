@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-__all__ = ["fmt_real", "whole_percent", "cycloid_steps", "cycloid_levels", "TWO_PI_TEXT"]
+__all__ = ["fmt_real", "whole_percent", "cycloid_steps", "cycloid_levels", "cycloid_end_wait", "TWO_PI_TEXT"]
 
 TWO_PI_TEXT = "6.283185307"
 
@@ -79,14 +79,31 @@ def cycloid_levels(q0_deg, qf_deg, duration_s, steps):
     Step I of N lasts T/N; the leading axis L (the largest |qf - q0| / VMAX) moves at the whole
     percent nearest to eq. 4.5's mean speed over the step, and the point is where that speed
     takes it; steps that round to 0 % wait at the start and are left out at the end; the last
-    point is the target, reached in one more step at what is left (at least 1 %). The other axes
-    keep 100 % and follow L. The same arithmetic, in the same order, as the runtime loop that
-    :func:`emit` writes.
+    point is the target, reached in one more step at what is left (at least 1 %). The robot
+    stands before that last step for :func:`cycloid_end_wait` s, so that it reaches the target
+    at T and not early. The other axes keep 100 % and follow L. The same arithmetic, in the same
+    order, as the runtime loop that :func:`kr5lib.krl.emit.emit` writes.
 
     >>> wait, pts, pct = cycloid_levels([0, 0, 60, 0, 0, 0], [0, 0, 120, 0, 0, 0], 3.0, 100)
     >>> round(wait, 3), len(pts), float(pts[-1, 2]), int(pct[:, 2].max()), int(pct[0, 0])
     (0.18, 89, 120.0, 13, 100)
     """
+    wait, pts, pct, _ = _cycloid(q0_deg, qf_deg, duration_s, steps)
+    return wait, pts, pct
+
+
+def cycloid_end_wait(q0_deg, qf_deg, duration_s, steps):
+    """How long (s) the robot stands before the cycloid's last step: the time of the steps left
+    out at the end (their speed rounds to 0 %) less what the last step at its whole percent needs
+    beyond one step, so that the target is reached at T.
+
+    >>> round(cycloid_end_wait([0, 0, 60, 0, 0, 0], [0, 0, 120, 0, 0, 0], 3.0, 100), 4)
+    0.1548
+    """
+    return _cycloid(q0_deg, qf_deg, duration_s, steps)[3]
+
+
+def _cycloid(q0_deg, qf_deg, duration_s, steps):
     q0 = np.asarray(q0_deg, float)
     qf = np.asarray(qf_deg, float)
     delta = qf - q0
@@ -96,9 +113,9 @@ def cycloid_levels(q0_deg, qf_deg, duration_s, steps):
     L = int(np.argmax(np.abs(delta) / _vmax()))
     d = abs(float(delta[L]))
     two_pi = float(TWO_PI_TEXT)
-    wait, f, pts, pct = 0.0, 0.0, [], []
+    wait, f, pts, pct, skipped = 0.0, 0.0, [], [], 0
     if d == 0.0:
-        return 0.0, qf[None].copy(), np.full((1, 6), 100, dtype=int)
+        return 0.0, qf[None].copy(), np.full((1, 6), 100, dtype=int), 0.0
     row = np.full(6, 100, dtype=int)
     for i in range(1, int(steps)):
         a = i / N - math.sin(math.radians(i * 360.0 / N)) / two_pi
@@ -111,8 +128,11 @@ def cycloid_levels(q0_deg, qf_deg, duration_s, steps):
             pct.append(row.copy())
         elif f == 0.0:
             wait = wait + T / N
+        else:
+            skipped = skipped + 1
     J = max(whole_percent((1.0 - f) * d * N / T / div[L]), 1)
+    end_wait = max(0.0, (1 + skipped) * T / N - abs(1.0 - f) * d / (J * div[L]))
     pts.append(qf.copy())
     row[L] = J
     pct.append(row.copy())
-    return wait, np.array(pts), np.array(pct, dtype=int)
+    return wait, np.array(pts), np.array(pct, dtype=int), end_wait

@@ -79,7 +79,7 @@ class Where:
 # them already: a module named like one of its own variables, a routine it calls or a global of
 # $config.dat does not compile (KRL has one name space per module plus the global one).
 RESERVED_NAMES = {
-    **dict.fromkeys("I J N N1 T TMP_RL1 TMP_RL2 CYC_PT CYC_DEL CYC_F CYC_W".split(),
+    **dict.fromkeys("I J N N1 T TMP_RL1 TMP_RL2 CYC_PT CYC_DEL CYC_F CYC_W CYC_S".split(),
                     "a variable of the cycloid's FOR loop"),
     **dict.fromkeys("RSI_RET RET CONTID HMONITOR HAXIS HPOS PORT CYCLE IP RSIOK".split(),
                     "a variable of the RSI calls"),
@@ -531,7 +531,7 @@ class Program:
         ACC / 100 (ACC_CP), $VEL.ORI1 = DEF_VEL_ORI1 (INITMOV).
         """
         from kr5lib import motion
-        from .numbers import cycloid_levels, fmt_real, whole_percent
+        from .numbers import cycloid_end_wait, cycloid_levels, fmt_real, whole_percent
 
         profile = motion.profile_of("krc2", profile)
 
@@ -559,10 +559,14 @@ class Program:
                 elif isinstance(cmd, Cycloid):
                     start6 = [real(v) for v in r.start_deg]
                     wait, pts, pct = cycloid_levels(start6, cmd.axes_deg, cmd.duration_s, int(cmd.steps))
+                    end_wait = cycloid_end_wait(start6, cmd.axes_deg, cmd.duration_s, int(cmd.steps))
                     if wait > 0:
                         out.append(motion.Wait(real(wait), w))
                     for i in range(len(pts)):
                         last = i == len(pts) - 1
+                        if last and end_wait > 0 and len(pts) > 1:
+                            out[-1].approx = None           # WAIT stops the advance run: no blend into it
+                            out.append(motion.Wait(real(end_wait), w))
                         out.append(motion.Ptp([real(v) for v in pts[i]], pct[i], acc_pct, None if last else "C_PTP",
                                               apo, tool, base, w))
                 else:
