@@ -12,8 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kr5lib import kuka, motion
-from kr5lib.krl import emit, inputfmt
+from kr5lib import kuka, motion, trajectory
+from kr5lib.krl import emit, inputfmt, replay, verify
+from kr5lib.krl.backup import read_backup
 from kr5lib.krl import program as pm
 from kr5lib.krl.__main__ import main
 from kr5lib.krl.parse import parse_module
@@ -665,3 +666,178 @@ def test_a_pose_target_read_back_from_the_dat_reaches_the_taught_axes(monkeypatc
     monkeypatch.setattr(kuka, "DAT_TOL_DEG", 1e-12)
     with pytest.raises(ProgramError, match=r"RB\.src:\d+: .*no solution with S 2, T 2"):
         rp.replay_text(src, dat, "RB.src", "RB.dat")
+
+
+# --- the robot's data stays the robot's ----------------------------------------------------------
+
+_OVERWRITES = re.compile(r"^\s*(TOOL_DATA|BASE_DATA|LOAD_DATA)\[\d+\]\s*=|\$H_POS\s*=|^DECL E6AXIS XHOME=", re.M)
+
+
+@pytest.mark.parametrize("controller", ["krc2", "krc4"])
+def test_a_program_with_tool_and_base_selects_their_numbers_and_writes_none_of_the_robots_data(controller, tmp_path):
+    text = ("HOME AXIS 0 -90 90 0 0 0\nTOOL 2\nTOOL FRAME 100 0 0 0 0 0\nBASE 3\nBASE FRAME 500 0 0 0 0 0\n"
+            "TRAP AXIS 20 -80 100 0 30 0 50\nGO HOME\n")
+    (tmp_path / "in.txt").write_text(text)
+    assert main(["generate", str(tmp_path / "in.txt"), "-o", str(tmp_path), "--name", "TB", "--controller", controller]) == 0
+    src, dat = (tmp_path / "TB.src").read_text(), (tmp_path / "TB.dat").read_text()
+    assert not _OVERWRITES.search(src) and not _OVERWRITES.search(dat)
+    assert "PTP XHOME" in src                                  # the global HOME of $config.dat
+    assert re.search(r"DECL FDAT FP1=\{TOOL_NO 2,BASE_NO 3,", dat) and "Tool[2] Base[3]" in src
+    cfg = (tmp_path / "TB_config.dat").read_text()
+    assert "TOOL_DATA[2]={X 100.0,Y 0.0,Z 0.0,A 0.0,B 0.0,C 0.0}" in cfg and "BASE_DATA[3]={X 500.0" in cfg
+    # the replay reads the frames from TB_config.dat; without it, it cannot know tool 2
+    log = replay.replay(tmp_path / "TB.src", controller=controller)
+    moving = log.line > 0
+    assert np.allclose(log.pose[moving], kuka.forward(log.axes[moving], tool=[100, 0, 0, 0, 0, 0],
+                                                      base=[500, 0, 0, 0, 0, 0]), atol=1e-6)
+    (tmp_path / "TB_config.dat").unlink()
+    with pytest.raises(ProgramError, match=r"TB\.src:\d+: FDAT_ACT\.TOOL_NO 2 selects TOOL_DATA\[2\], which this replay"):
+        replay.replay(tmp_path / "TB.src", controller=controller)
+
+
+def test_write_frames_assigns_tool_base_and_load_and_replays_alike(tmp_path):
+    (tmp_path / "in.txt").write_text("HOME AXIS 0 -90 90 0 30 0\nTOOL FRAME 0 0 100 0 0 0\nBASE FRAME 0 0 10 0 0 0\n"
+                                     "TRAP AXIS 20 -80 100 0 30 0 50\n")
+    out = tmp_path / "w"
+    assert main(["generate", str(tmp_path / "in.txt"), "-o", str(out), "--name", "WF", "--write-frames"]) == 0
+    src = (out / "WF.src").read_text()
+    lines = [ln.strip() for ln in src.splitlines()]
+    assert "TOOL_DATA[1]={X 0.0,Y 0.0,Z 100.0,A 0.0,B 0.0,C 0.0}" in lines and "$TOOL=TOOL_DATA[1]" in lines
+    assert "LOAD_DATA[1]=" + emit.DEFAULT_LOAD in lines and "BASE_DATA[1]={X 0.0,Y 0.0,Z 10.0,A 0.0,B 0.0,C 0.0}" in lines
+    assert not re.search(r"\$H_POS\s*=", src)
+    with_cfg = replay.replay(out / "WF.src")
+    (out / "WF_config.dat").unlink()
+    alone = replay.replay(out / "WF.src")                      # the program itself says the frames
+    assert np.array_equal(with_cfg.pose, alone.pose)
+
+
+def test_a_tool_number_without_its_frame_is_refused_unless_the_backup_gives_it(tmp_path):
+    text = "HOME AXIS 0 -90 90 0 0 0\nTOOL 3\nTRAP AXIS 20 -80 100 0 30 0 50\n"
+    (tmp_path / "in.txt").write_text(text)
+    with pytest.raises(ProgramError, match=r"in\.txt:2: TOOL 3: the frame of TOOL_DATA\[3\] is unknown"):
+        inputfmt.read_input(tmp_path / "in.txt")
+    bk = tmp_path / "backup"
+    (bk / "R1" / "System").mkdir(parents=True)
+    (bk / "R1" / "System" / "$config.dat").write_text("TOOL_DATA[3]={X 0.0,Y 0.0,Z 50.0,A 0.0,B 0.0,C 0.0}\n")
+    assert main(["generate", str(tmp_path / "in.txt"), "-o", str(tmp_path / "o"), "--backup", str(bk)]) == 0
+    log = replay.replay(tmp_path / "o" / "KUKASRC.src", profile=read_backup(bk))
+    assert np.allclose(log.pose[-1], kuka.forward([20, -80, 100, 0, 30, 0], tool=[0, 0, 50, 0, 0, 0]), atol=1e-6)
+    for bad, msg in (("TOOL 17", r"TOOL 17.0: the number must be a whole number 0..16"),
+                     ("BASE 2.5", r"BASE 2.5: the number must be a whole number 0..32")):
+        (tmp_path / "bad.txt").write_text(f"HOME AXIS 0 -90 90 0 0 0\n{bad}\n")
+        with pytest.raises(ProgramError, match=r"bad\.txt:2: " + msg):
+            inputfmt.read_input(tmp_path / "bad.txt")
+
+
+# --- the controller profile ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("controller", ["krc2", "krc4"])
+def test_a_ptp_runs_at_the_acceleration_of_def_acc_ptp(controller):
+    """PDAT ACC 100 % is $ACC_AXIS = DEF_ACC_PTP = 50 % on both controllers (bas.src's ACC_PTP)."""
+    a, b = [0, -90, 90, 0, 30, 0], [90, -90, 90, 0, 30, 0]
+    src, dat = emit.emit(Program("ACC").home(a).ptp(b, 100), controller)
+    log = replay.replay_text(src, dat, "ACC.src", "ACC.dat", controller=controller)
+    want = motion.Controller(controller).plan([motion.Ptp(a), motion.Ptp(b, 100, 50)]).duration
+    full = motion.Controller(controller).plan([motion.Ptp(a), motion.Ptp(b, 100, 100)]).duration
+    assert log.duration == pytest.approx(want, abs=1e-9) and log.duration > full * 1.1
+    if controller == "krc2":
+        assert log.duration == pytest.approx(trajectory.ptp_timing(a, b, 100, 50).duration, abs=1e-9)
+
+
+@pytest.mark.parametrize("controller,seconds", [("krc2", 2 * (60 / 100) ** 0.5), ("krc4", 60 / 100 + 100 / 250)])
+def test_an_orientation_turn_is_timed_by_the_profiles_def_vel_and_acc_ori(controller, seconds):
+    """60 deg over 1 mm: KSS 5 (200 deg/s, 100 deg/s^2) never reaches its speed, 1.549 s; KSS 8
+    (100 deg/s, 250 deg/s^2) 0.6 s cruise and 0.4 s of ramps."""
+    q = np.array([0, -60, 90, 0, 60, 0.0])
+    P = kuka.forward(q)
+    end = P + [1, 0, 0, 60, 0, 0]
+    S, T = kuka.status_turn(q)
+    p = Program("ORI").home(q).lin(end, S, T, 0.2)
+    s = p.plan(controller=controller)
+    assert s.duration == pytest.approx(seconds, abs=2 * motion.IPO_CYCLE_S)
+
+
+def _backup(folder, acc=25, cp_vel="#VAR_ALL", ori=150.0):
+    (folder / "R1" / "System").mkdir(parents=True, exist_ok=True)
+    (folder / "R1" / "Mada").mkdir(parents=True, exist_ok=True)
+    (folder / "STEU" / "Mada").mkdir(parents=True, exist_ok=True)
+    (folder / "R1" / "System" / "$config.dat").write_text(
+        f"DEFDAT $CONFIG\nINT DEF_ACC_PTP={acc} ; PTP acceleration\nREAL DEF_VEL_ORI1={ori}\nREAL DEF_ACC_ORI1=80.0\n"
+        "REAL DEF_ACC_CP=2.0\nE6AXIS XHOME={A1 0.0,A2 -90.0,A3 90.0,A4 0.0,A5 30.0,A6 0.0,E1 0.0}\nENDDAT\n")
+    (folder / "R1" / "Mada" / "$machine.dat").write_text("".join(f"$APO_DIS_PTP[{i}]=45.0\n" for i in range(1, 7)))
+    (folder / "STEU" / "Mada" / "$custom.dat").write_text(f"DECL CP_VEL_TYPE $CP_VEL_TYPE={cp_vel}\n")
+    return folder
+
+
+def test_a_backup_gives_the_profile_that_generate_and_replay_use_and_the_log_names_it(tmp_path):
+    bk = _backup(tmp_path / "bk")
+    prof = read_backup(bk)
+    assert (prof.def_acc_ptp, prof.vel_ori, prof.acc_ori, prof.acc_cp, prof.cp_vel_type) == (25.0, 150.0, 80.0, 2.0,
+                                                                                             "#VAR_ALL")
+    assert prof.apo_dis_ptp == (45.0,) * 6 and prof.xhome == (0.0, -90.0, 90.0, 0.0, 30.0, 0.0)
+    assert prof.vel_cp == motion.PROFILES["krc2"].vel_cp        # not in the backup: the default
+    (tmp_path / "in.txt").write_text("HOME AXIS 0 -90 90 0 30 0\nTRAP AXIS 90 -90 90 0 30 0 100\n")
+    out = tmp_path / "o"
+    assert main(["generate", str(tmp_path / "in.txt"), "-o", str(out), "--backup", str(bk)]) == 0
+    assert "PTP XHOME" in (out / "KUKASRC.src").read_text()      # the backup's XHOME is this HOME
+    assert main(["replay", str(out / "KUKASRC.src"), "-o", str(tmp_path / "log.csv"), "--backup", str(bk)]) == 0
+    text = (tmp_path / "log.csv").read_text()
+    assert text.splitlines()[0] == f"# controller profile: {prof.source}" and str(bk) in text.splitlines()[0]
+    t, _, _ = verify.read_log_csv(text)
+    want = trajectory.ptp_timing([0, -90, 90, 0, 30, 0], [90, -90, 90, 0, 30, 0], 100, 25).duration
+    assert t[-1] == pytest.approx(want, abs=motion.IPO_CYCLE_S)
+
+
+def test_a_value_a_backup_cannot_hold_is_refused_with_its_file_and_line(tmp_path, capsys):
+    bk = _backup(tmp_path / "bk")
+    cfg = bk / "R1" / "System" / "$config.dat"
+    cfg.write_text(cfg.read_text().replace("REAL DEF_VEL_ORI1=150.0", "REAL DEF_VEL_ORI1=fast"))
+    (tmp_path / "in.txt").write_text("HOME AXIS 0 -90 90 0 30 0\n")
+    assert main(["generate", str(tmp_path / "in.txt"), "-o", str(tmp_path / "o"), "--backup", str(bk)]) == 1
+    assert capsys.readouterr().err.strip() == f"{cfg}:3: DEF_VEL_ORI1 = 'fast' is not a number"
+    assert not (tmp_path / "o").exists()
+
+
+# --- bad input ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("line,msg", [
+    ("$VEL.CP=0.0", r"\$VEL\.CP = 0 is outside 0 \(excluded\) \.\. 2 m/s"),
+    ("$ACC.CP=0.0", r"\$ACC\.CP = 0 is outside 0 \(excluded\)"),
+    ("$VEL.ORI1=0.0", r"\$VEL\.ORI1 = 0 is outside 0 \(excluded\)"),
+    ('$VEL.CP="fast"', r"\$VEL\.CP needs a number \(m/s\), got 'fast'"),
+    ("$VEL.CP=-1.0", r"\$VEL\.CP = -1 is outside"),
+    ("$APO.CPTP=150", r"\$APO\.CPTP = 150 is outside 1 \.\. 100"),
+    ("$APO.CDIS=-5", r"\$APO\.CDIS = -5 is outside"),
+])
+def test_every_bad_motion_value_in_a_replayed_program_names_its_line_and_writes_nothing(line, msg, tmp_path, capsys):
+    src, dat = emit.emit(Program("BAD").home([0, -90, 90, 0, 30, 0]).ptp([20, -90, 90, 0, 30, 0], 50))
+    lines = src.split("\r\n")
+    at = lines.index(";ENDFOLD (INI)") + 1
+    lines.insert(at, line)
+    (tmp_path / "BAD.src").write_text("\r\n".join(lines))
+    (tmp_path / "BAD.dat").write_text(dat)
+    log = tmp_path / "log.csv"
+    assert main(["replay", str(tmp_path / "BAD.src"), "-o", str(log)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert re.match(rf"BAD\.src:{at + 1}: {msg}", err), err
+    assert "Traceback" not in err and not log.exists()
+
+
+def test_an_empty_field_is_refused_with_its_line(tmp_path):
+    f = tmp_path / "in.txt"
+    for text, line in (("HOME AXIS 0,-90,,90,0,30,0\n", 1), ("HOME AXIS 0 -90 90 0 30 0\nTRAP AXIS 0,-90,90,0,30,0,\n", 2)):
+        f.write_text(text)
+        with pytest.raises(ProgramError, match=rf"in\.txt:{line}: an empty field"):
+            inputfmt.read_input(f)
+
+
+@pytest.mark.parametrize("form", ["loop", "points"])
+def test_the_seed_cycloid_reaches_its_target_at_its_time(form, tmp_path):
+    """CYCLOID AXIS ... 3.0 100 of the seed: the target at 3.0 s after the cycloid starts (within a
+    cycle), not 0.15 s early as when the last steps that round to 0 % were left out."""
+    p = inputfmt.read_input(DATA / "seed_Input.txt", cycloid_form=form)
+    src, dat = emit.emit(p)
+    log = replay.replay_text(src, dat, "KUKASRC.src", "KUKASRC.dat")
+    t0 = next(t for t, q, *_ in log.targets if q[2] == 60.0)
+    assert log.targets[-1][0] - t0 == pytest.approx(3.0, abs=motion.IPO_CYCLE_S)
+    assert log.axes[-1][2] == 120.0

@@ -131,7 +131,7 @@ def test_the_replayed_cycloid_follows_the_intended_one_better_than_the_seeds_loo
     seed = verify.cycloid_error(seed_log, q0, qf, 3.0, seed_log.targets[1][0])
     assert ours.angle_deg < 1.0 and ours.velocity_rms_pct < 3.0, ours
     assert seed.angle_deg > 2 * ours.angle_deg and seed.velocity_rms_pct > ours.velocity_rms_pct, seed
-    assert 2.7 < ours.duration <= 3.0 + CYCLE
+    assert 3.0 - CYCLE <= ours.duration <= 3.0 + 2 * CYCLE       # on time: no longer 0.15 s early
 
 
 def test_the_cycloid_error_grows_at_low_speed(tmp_path):

@@ -184,6 +184,8 @@ def _frame_lines(cmd, st, name, write_frames, profile):
     word = "TOOL" if tool else "BASE"
     if n == 0:
         return [f"; {word} 0: the motions below use {'the flange' if tool else '$WORLD'} (FDAT {word}_NO 0)"]
+    if frame is None:               # its frame follows (TOOL FRAME)
+        return [f"; {word} {n}: the motions below select {table}[{n}] of the robot's $config.dat (FDAT {word}_NO {n})"]
     if not write_frames:
         return [f"; {word} {n}: the motions below select {table}[{n}] of the robot's $config.dat (FDAT "
                 f"{word}_NO {n}); simulated and checked with {table}[{n}]={_frame_value(frame)} "
@@ -203,9 +205,9 @@ def config_snippet(program, profile=None):
     program, for the programmer to teach or compare (and for the replay to read)."""
     tools, bases = {}, {}
     for cmd, st in pm.states(program.commands, profile):
-        if isinstance(cmd, pm.Tool) and st.tool_no:
+        if isinstance(cmd, pm.Tool) and st.tool_no and st.tool is not None:
             tools[st.tool_no] = st.tool
-        elif isinstance(cmd, pm.Base) and st.base_no:
+        elif isinstance(cmd, pm.Base) and st.base_no and st.base is not None:
             bases[st.base_no] = st.base
     if not tools and not bases:
         return None

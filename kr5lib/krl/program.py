@@ -594,6 +594,7 @@ def states(commands, profile=None):
     is a ProgramError: the simulation and the checks would not know where the TCP is.
     """
     st = State()
+    unknown = {"tool": None, "base": None}      # a TOOL n / BASE n whose frame is not known yet
     known = {"tool": dict(getattr(profile, "tool_data", None) or {}),
              "base": dict(getattr(profile, "base_data", None) or {})}
     out = []
@@ -617,16 +618,18 @@ def states(commands, profile=None):
                                        f"({profile.source}): select another {kind} number or leave the frame out",
                                        cmd.where)
                 known[kind][n] = tuple(cmd.frame)
-            if n == 0:
-                frame = (0.0,) * 6
-            elif n in known[kind]:
-                frame = known[kind][n]
-            else:
-                raise ProgramError(f"{kind.upper()} {n}: the frame of {table}[{n}] is unknown, so the simulation "
-                                   f"and the checks cannot place the {'TCP' if kind == 'tool' else 'work frame'}: "
-                                   f"give {kind.upper()} FRAME x y z a b c after it, or the robot's backup "
-                                   "(--backup DIR with its $config.dat)", cmd.where)
+            frame = (0.0,) * 6 if n == 0 else known[kind].get(n)
+            unknown[kind] = cmd if frame is None else None
             st = _replace(st, **({"tool_no": n, "tool": frame} if kind == "tool" else {"base_no": n, "base": frame}))
+        elif isinstance(cmd, MOTIONS):
+            for kind, sel in unknown.items():
+                if sel is not None:
+                    n = st.tool_no if kind == "tool" else st.base_no
+                    table = "TOOL_DATA" if kind == "tool" else "BASE_DATA"
+                    raise ProgramError(f"{kind.upper()} {n}: the frame of {table}[{n}] is unknown, so the simulation "
+                                       f"and the checks cannot place the {'TCP' if kind == 'tool' else 'work frame'}: "
+                                       f"give {kind.upper()} FRAME x y z a b c after it, or the robot's backup "
+                                       "(--backup DIR with its $config.dat)", sel.where)
         out.append((cmd, st))
     return out
 
