@@ -591,10 +591,13 @@ def states(commands, profile=None):
     The State of a command is the one in force when it runs (after it, for ACC AXIS, APPROX,
     TOOL and BASE). A tool or base number whose frame is known neither from the program (TOOL
     FRAME after TOOL n) nor from the controller's data (``profile.tool_data``, read from a backup)
-    is a ProgramError: the simulation and the checks would not know where the TCP is.
+    is a ProgramError at the first motion that uses it: the simulation and the checks would not
+    know where the TCP is. So is a second, different frame for the same number: TOOL_DATA[n] of
+    the robot holds one.
     """
     st = State()
     unknown = {"tool": None, "base": None}      # a TOOL n / BASE n whose frame is not known yet
+    given = {"tool": {}, "base": {}}             # where the program gave a number its frame
     known = {"tool": dict(getattr(profile, "tool_data", None) or {}),
              "base": dict(getattr(profile, "base_data", None) or {})}
     out = []
@@ -611,13 +614,14 @@ def states(commands, profile=None):
             table = "TOOL_DATA" if kind == "tool" else "BASE_DATA"
             if cmd.frame is not None:
                 old = known[kind].get(n)
-                if old is not None and n in (getattr(profile, f"{kind}_data", None) or {}) and \
-                        max(abs(a - b) for a, b in zip(old, cmd.frame)) > 1e-3:
-                    raise ProgramError(f"{kind.upper()} FRAME {_fmt6(cmd.frame)} for {kind} {n} differs from "
-                                       f"{table}[{n}] = {_fmt6(old)} of the controller's $config.dat "
-                                       f"({profile.source}): select another {kind} number or leave the frame out",
-                                       cmd.where)
+                if old is not None and max(abs(a - b) for a, b in zip(old, cmd.frame)) > 1e-6:
+                    whence = (f"{table}[{n}] = {_fmt6(old)} of the controller's $config.dat ({profile.source})"
+                              if n not in given[kind] else f"the frame {_fmt6(old)} given for it at {given[kind][n]}")
+                    raise ProgramError(f"{kind.upper()} FRAME {_fmt6(cmd.frame)} for {kind} {n} differs from {whence}: "
+                                       f"one number is one entry of {table}, so select another {kind} number first "
+                                       f"({kind.upper()} n) or leave the frame out", cmd.where)
                 known[kind][n] = tuple(cmd.frame)
+                given[kind][n] = cmd.where if cmd.where is not None else "an earlier command"
             frame = (0.0,) * 6 if n == 0 else known[kind].get(n)
             unknown[kind] = cmd if frame is None else None
             st = _replace(st, **({"tool_no": n, "tool": frame} if kind == "tool" else {"base_no": n, "base": frame}))
