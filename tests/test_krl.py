@@ -841,3 +841,48 @@ def test_the_seed_cycloid_reaches_its_target_at_its_time(form, tmp_path):
     t0 = next(t for t, q, *_ in log.targets if q[2] == 60.0)
     assert log.targets[-1][0] - t0 == pytest.approx(3.0, abs=motion.IPO_CYCLE_S)
     assert log.axes[-1][2] == 120.0
+
+
+# --- blends and the advance run ------------------------------------------------------------------
+
+def test_a_ptp_approximated_into_a_lin_is_written_c_ptp_c_dis_and_replays():
+    q = np.array([0, -90, 90, 0, 30, 0.0])
+    q1 = np.array([10, -80, 95, 0, 30, 0.0])
+    S, T = kuka.status_turn(q1)
+    p = Program("PL").home(q).ptp(q1, 50, approx=True).lin(kuka.forward(q1) + [0, 100, 0, 0, 0, 0], S, T, 0.2)
+    src, dat = emit.emit(p)
+    assert "  PTP XP1 C_PTP C_DIS" in src.split("\r\n")
+    log = replay.replay_text(src, dat, "PL.src", "PL.dat")
+    assert log.targets[0][2] is False or log.targets[1][4] > 0      # P1 is passed, not stopped at
+
+
+def test_reading_pos_act_stops_the_advance_run_and_the_blend():
+    def run(between):
+        body = ("PTP {A1 0, A2 -90, A3 90, A4 0, A5 30, A6 0}\n$APO.CPTP = 100\n"
+                "PTP {A1 40, A2 -90, A3 90, A4 0, A5 30, A6 0} C_PTP\n" + between +
+                "PTP {A1 40, A2 -50, A3 90, A4 0, A5 30, A6 0}\n")
+        src = "DEF T( )\nDECL E6POS P\nBAS(#INITMOV, 0)\n" + body + "END\n"
+        return replay.replay_text(src, None, "T.src")
+    blended, stopped = run(""), run("P = $POS_ACT\n")
+    miss = lambda log: np.abs(log.axes - [40, -90, 90, 0, 30, 0]).max(axis=1).min()
+    assert miss(blended) > 1.0 and miss(stopped) == 0.0
+    assert stopped.duration > blended.duration
+    assert miss(run("WAIT SEC 0\n")) == 0.0
+
+
+def test_a_lin_ignores_the_s_and_t_of_its_target():
+    """A LIN keeps the status of its start: a target written with the other wrist's S (bit 2) ends
+    on the same axes as the one written with the start's S, in generate and in replay."""
+    q = np.array([0, -80, 90, 20, 40, 10.0])
+    end = np.array([0, -70, 85, 20, 40, 10.0])
+    S, T = kuka.status_turn(end)
+    other = int(S) ^ 4
+    ends = []
+    for s_ in (int(S), other):
+        p = Program("ST").home(q).lin(kuka.forward(end), s_, int(T), 0.2)
+        r = p.resolve()
+        src, dat = emit.emit(p)
+        log = replay.replay_text(src, dat, "ST.src", "ST.dat")
+        ends += [np.array(r[-1].axes_deg), log.axes[-1]]
+    for e in ends:
+        np.testing.assert_allclose(e, end, atol=1e-6)

@@ -498,8 +498,11 @@ class Program:
         """
         from kr5lib import motion
         profile = motion.profile_of(controller, profile)
-        return motion.Controller(controller, profile).plan(
-            self._motions(self.resolve(plan=False, controller=controller, profile=profile), profile))
+        motions = self._motions(self.resolve(plan=False, controller=controller, profile=profile), profile)
+        try:
+            return motion.Controller(controller, profile).plan(motions)
+        except motion.MotionError as exc:
+            raise ProgramError(exc.message, exc.where) from None
 
     def check_collisions(self, cell_urdf=None, tool="auto", controller="krc2", profile=None):
         """Check the program, plan it and check every sample against the cell: the Samples.
