@@ -432,6 +432,15 @@ def _chain(q_start, run, vmax, amax, apo_dis_ptp=APO_DIS_PTP_DEG):
         Vpad[1:-1] = V
         dV = Vpad[1:] - Vpad[:-1]                                      # (n+1, 6)
         tau = np.max(np.abs(dV) / Anode, axis=1)                       # (n+1,)
+        if n > 1:
+            # the blend begins where the fastest axis is its CPTP distance from the via point, at most
+            # (nearly) half of the shorter move: a larger $APO.CPTP rounds the corner more
+            vside = np.maximum(np.abs(V[:-1]).max(axis=1), np.abs(V[1:]).max(axis=1))
+            span = np.minimum(np.abs(delta[:-1]).max(axis=1), np.abs(delta[1:]).max(axis=1))
+            d_eff = np.minimum(dist[1:-1], 0.5 * (1.0 - 1e-6) * span)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t_d = np.where(vside > 0, 2.0 * d_eff / vside, 0.0)
+            tau[1:-1] = np.maximum(tau[1:-1], t_d)
         need = (tau[:-1] + tau[1:]) / 2.0
         over = need > D * (1 + 1e-9)
         if not over.any():
@@ -574,9 +583,7 @@ class _CpPiece:
             self.duration = 0.0
             self.slow = None
             return
-        prog = min(m.vel_m_s * 1000.0 / L if L > 1e-9 else np.inf, m.ori_deg_s / ori if ori > 1e-9 else np.inf)
-        acc = min(m.acc_m_s2 * 1000.0 / L if L > 1e-9 else np.inf,
-                  m.ori_acc_deg_s2 / ori if ori > 1e-9 else np.inf)
+        prog, acc = self.prog_acc()
         dq = np.abs(np.gradient(self.axes, s, axis=0))                 # deg per unit s
         with np.errstate(divide="ignore"):
             ax_lim = np.min(np.where(dq > 0, vmax / dq, np.inf), axis=1)
@@ -603,6 +610,15 @@ class _CpPiece:
         self.u = u
         self.duration = float(self.t_grid[-1])
         self.prog = prog
+
+    def prog_acc(self):
+        """The programmed rate and acceleration in path fractions (1/s, 1/s^2): $VEL.CP and $ACC.CP
+        over the length, or $VEL.ORI1 and $ACC.ORI1 over the turn, whichever is slower."""
+        m, L, ori = self.m, self.length, self.ori
+        prog = min(m.vel_m_s * 1000.0 / L if L > 1e-9 else np.inf, m.ori_deg_s / ori if ori > 1e-9 else np.inf)
+        acc = min(m.acc_m_s2 * 1000.0 / L if L > 1e-9 else np.inf,
+                  m.ori_acc_deg_s2 / ori if ori > 1e-9 else np.inf)
+        return prog, acc
 
     def refuse_or_note(self, cp_vel_type="#VAR_ALL"):
         """None, or the note on a slowed motion; MotionError when it would be too slow, or when
@@ -672,7 +688,7 @@ def _overlap(a, b):
     m = a.m
     crit = [a.braking_time(), b.accel_time()]
     if m.approx == "C_DIS":
-        d = m.apo.cdis_mm
+        d = min(m.apo.cdis_mm, a.length / 2.0, b.length / 2.0) if a.length > 1e-9 and b.length > 1e-9 else m.apo.cdis_mm
         if a.length > 1e-9:
             crit.append(a.duration - a.time_of(max(0.0, 1.0 - d / a.length)))
         if b.length > 1e-9:
@@ -847,6 +863,19 @@ class Controller:
             f = min(1.0, 1.0 / (2 * math.sin(theta / 2))) if theta > 1e-9 else 1.0
             scale[k][1] = f
             scale[k + 1][0] = f
+        # C_DIS: the rounding starts $APO.CDIS before the corner and ends as far after it, at most
+        # half of the shorter segment: the braking of the first and the acceleration of the second are
+        # spread over that distance (never steeper than $ACC.CP allows)
+        for k in range(len(pieces) - 1):
+            a, b = pieces[k], pieces[k + 1]
+            if a.m.approx != "C_DIS" or a.length <= 1e-9 or b.length <= 1e-9:
+                continue
+            d = min(a.m.apo.cdis_mm, a.length / 2.0, b.length / 2.0)
+            for piece, side, idx in ((a, 1, k), (b, 0, k + 1)):
+                prog, acc = piece.prog_acc()
+                if math.isfinite(prog) and math.isfinite(acc) and acc > 0 and d > 0:
+                    f = prog ** 2 * piece.length / (2.0 * d * acc)      # the ramp then spans d mm
+                    scale[idx][side] = min(scale[idx][side], f)
         offs = [0.0]
         for k, p in enumerate(pieces):
             p.time_law(*scale[k])

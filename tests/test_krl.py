@@ -691,6 +691,10 @@ def test_a_program_with_tool_and_base_selects_their_numbers_and_writes_none_of_t
     assert np.allclose(log.pose[moving], kuka.forward(log.axes[moving], tool=[100, 0, 0, 0, 0, 0],
                                                       base=[500, 0, 0, 0, 0, 0]), atol=1e-6)
     (tmp_path / "TB_config.dat").unlink()
+    dat_lines = [ln for ln in dat.splitlines() if not ln.startswith(emit.CHECKED_WITH)]
+    assert len(dat_lines) == len(dat.splitlines()) - 2          # TOOL_DATA[2] and BASE_DATA[3] recorded
+    replay.replay(tmp_path / "TB.src", controller=controller)   # from the .dat's record alone
+    (tmp_path / "TB.dat").write_text("\n".join(dat_lines))
     with pytest.raises(ProgramError, match=r"TB\.src:\d+: FDAT_ACT\.TOOL_NO 2 selects TOOL_DATA\[2\], which this replay"):
         replay.replay(tmp_path / "TB.src", controller=controller)
 
@@ -865,9 +869,10 @@ def test_reading_pos_act_stops_the_advance_run_and_the_blend():
         return replay.replay_text(src, None, "T.src")
     blended, stopped = run(""), run("P = $POS_ACT\n")
     miss = lambda log: np.abs(log.axes - [40, -90, 90, 0, 30, 0]).max(axis=1).min()
-    assert miss(blended) > 1.0 and miss(stopped) == 0.0
+    assert miss(blended) > 1.0 and miss(stopped) < 0.01         # on the point, up to the 12 ms grid
+    assert blended.targets[1][2] is False and stopped.targets[1][2] is True     # the exact stop
     assert stopped.duration > blended.duration
-    assert miss(run("WAIT SEC 0\n")) == 0.0
+    assert run("WAIT SEC 0\n").targets[1][2] is True
 
 
 def test_a_lin_ignores_the_s_and_t_of_its_target():
@@ -886,3 +891,25 @@ def test_a_lin_ignores_the_s_and_t_of_its_target():
         ends += [np.array(r[-1].axes_deg), log.axes[-1]]
     for e in ends:
         np.testing.assert_allclose(e, end, atol=1e-6)
+
+
+@pytest.mark.parametrize("seg,cdis,starts", [(200, 100, 100), (200, 300, 100), (300, 150, 150), (300, 300, 150),
+                                             (300, 50, 50)])
+def test_c_dis_starts_its_rounding_at_the_distance_at_most_half_the_shorter_segment(seg, cdis, starts):
+    """C_DIS 300 on a 200 mm segment rounds from 100 mm before the corner, as KUKA limits it."""
+    q = np.array([0, -60, 80, 0, 70, 0.0])
+    P = kuka.forward(q)
+    S, T = kuka.status_turn(q)
+    A, B = P + [-seg, 0, 0, 0, 0, 0], P + [-seg, seg, 0, 0, 0, 0]
+    s = Program("C").home(q).approximation(cdis_mm=cdis).lin(A, S, T, 0.5, approx=True).lin(B, S, T, 0.5).plan()
+    k = np.flatnonzero(np.abs(s.pose[:, 1] - P[1]) > 1e-3)[0]       # the first sample off the first line
+    assert s.pose[k, 0] - A[0] == pytest.approx(starts, rel=0.08)
+
+
+def test_a_larger_cptp_rounds_a_ptp_corner_more():
+    qa, qb, qc = np.array([-100, -90, 90, 0, 30, 0.0]), np.array([100, -90, 90, 0, 30, 0.0]), np.array([100, 10, 90, 0, 30, 0.0])
+    miss = []
+    for cptp in (30, 50, 100):
+        s = Program("B").home(qa).approximation(cptp_pct=cptp).ptp(qb, 100, approx=True).ptp(qc, 100).plan()
+        miss.append(np.abs(s.axes - qb).max(axis=1).min())
+    assert miss[0] < miss[1] < miss[2], miss

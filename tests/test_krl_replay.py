@@ -217,14 +217,21 @@ def test_krl_outside_the_subset_or_wrong_is_a_clear_error(body, line, fragment):
 
 
 def test_the_replay_misses_a_via_point_as_verify_via_point_blend_says(tmp_path):
+    """The shortest blend the accelerations allow (verify.via_point_blend) is the least a C_PTP via
+    point is missed by; $APO.CPTP asks for a larger one, up to half the shorter move."""
     q0, q1, q2 = np.array([0, -90, 90, 0, 30, 0.0]), np.array([30, -80, 90, 0, 30, 0.0]), np.array([30, -40, 70, 0, 30, 0.0])
-    log = replay_program(Program("VB").home(q0).ptp(q1, 40, approx=True).ptp(q2, 60), tmp_path)
     v1 = trajectory.ptp_timing(q0, q1, 40, 100, amax=np.full(6, 1e15)).velocity
     v2 = trajectory.ptp_timing(q1, q2, 60, 100, amax=np.full(6, 1e15)).velocity
     blend = verify.via_point_blend(v1, v2, trajectory.axis_amax() * 0.5)      # $ACC_AXIS 50 %
-    assert log.targets[1][4] == pytest.approx(blend.miss_deg.max(), rel=1e-9)
-    # at the via point's time every axis is off by its own miss (the plan evaluated off the 12 ms grid)
-    run = [motion.Ptp(q1, 40, 50, "C_PTP"), motion.Ptp(q2, 60, 50)]
+    misses = []
+    for cptp in (10, 50, 100):
+        p = Program("VB").home(q0).approximation(cptp_pct=cptp).ptp(q1, 40, approx=True).ptp(q2, 60)
+        log = replay_program(p, tmp_path / str(cptp))
+        misses.append(log.targets[1][4])
+    # CPTP 10 % (9 deg) is nearer than the shortest blend reaches: the two moves overlap instead
+    assert misses[0] < blend.miss_deg.max() <= misses[1] * (1 + 1e-9) and misses[1] <= misses[2], misses
+    # the shortest blend itself: a chain whose CPTP distance is just what the accelerations need
+    run = [motion.Ptp(q1, 40, 50, "C_PTP", motion.Apo(cptp_pct=0.0)), motion.Ptp(q2, 60, 50)]
     sampler, times, _ = motion._chain(q0, run, trajectory.axis_vmax(), trajectory.axis_amax())
     pos, _ = sampler(np.array([times[1]]))
     assert np.allclose(np.abs(pos[0] - q1), blend.miss_deg, atol=1e-9)

@@ -199,17 +199,37 @@ def _frame_lines(cmd, st, name, write_frames, profile):
     return lines
 
 
-def config_snippet(program, profile=None):
-    """The $config.dat lines of the tools and bases the program selects, with the frames it was
-    simulated and checked with, or None when it selects none: ``NAME_config.dat`` beside the
-    program, for the programmer to teach or compare (and for the replay to read)."""
+CHECKED_WITH = ";CHECKED WITH "
+"""The .dat's comment lines that record the tool and base frames the program was checked with."""
+
+
+def _frames_selected(program, profile):
     tools, bases = {}, {}
     for cmd, st in pm.states(program.commands, profile):
         if isinstance(cmd, pm.Tool) and st.tool_no and st.tool is not None:
             tools[st.tool_no] = st.tool
         elif isinstance(cmd, pm.Base) and st.base_no and st.base is not None:
             bases[st.base_no] = st.base
-    if not tools and not bases:
+    return ([f"TOOL_DATA[{n}]={_frame_value(f)}" for n, f in sorted(tools.items())]
+            + [f"BASE_DATA[{n}]={_frame_value(f)}" for n, f in sorted(bases.items())])
+
+
+def _checked_with(program, profile):
+    """Comment lines of the .dat: the frames of the tools and bases the program selects, as it was
+    simulated and checked with them; the replay takes them when it is given no robot data."""
+    lines = _frames_selected(program, profile)
+    if not lines:
+        return []
+    return ([";FOLD CHECKED WITH (the frames the program was simulated and checked with; the robot's own "
+             "are its $config.dat)"] + [CHECKED_WITH + ln for ln in lines] + [";ENDFOLD (CHECKED WITH)"])
+
+
+def config_snippet(program, profile=None):
+    """The $config.dat lines of the tools and bases the program selects, with the frames it was
+    simulated and checked with, or None when it selects none: ``NAME_config.dat`` beside the
+    program, for the programmer to teach or compare (and for the replay to read)."""
+    frames = _frames_selected(program, profile)
+    if not frames:
         return None
     lines = [f"; {program.name}_config.dat: the tools and bases {program.name} selects, with the frames it was "
              "simulated and checked with.",
@@ -217,9 +237,7 @@ def config_snippet(program, profile=None):
              "KRC:\\R1\\System\\$config.dat,",
              "; or teach the robot these values (measure the TCP and the base).",
              ]
-    lines += [f"TOOL_DATA[{n}]={_frame_value(f)}" for n, f in sorted(tools.items())]
-    lines += [f"BASE_DATA[{n}]={_frame_value(f)}" for n, f in sorted(bases.items())]
-    return NL.join(lines) + NL
+    return NL.join(lines + frames) + NL
 
 
 def _checked(call, ctrl, indent="  "):
@@ -479,10 +497,11 @@ def emit(program: "pm.Program", controller="krc2", profile=None, write_frames=Fa
             "  ;ENDFOLD (USER INI)",
             ";ENDFOLD (INI)"]
     src += body + ["END"]
+    checked = _checked_with(program, profile)
     datf = list(ctrl.header) + [f"DEFDAT {name}",
                                 ";FOLD EXTERNAL DECLARATIONS",
                                 "EXT BAS (BAS_COMMAND :IN,REAL :IN )",
-                                ";ENDFOLD (EXTERNAL DECLARATIONS)"] + dat + ["ENDDAT"]
+                                ";ENDFOLD (EXTERNAL DECLARATIONS)"] + dat + checked + ["ENDDAT"]
     src_text, dat_text = NL.join(src) + NL, NL.join(datf) + NL
     size = len(src_text) + len(dat_text)
     if size > MAX_PROGRAM_BYTES:

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 
 import numpy as np
 
@@ -849,6 +850,13 @@ def replay_text(src_text, dat_text=None, src_file="NAME.src", dat_file="NAME.dat
         if dat.name != src.name:
             raise KrlError(f"DEFDAT {dat.name} does not belong to DEF {src.name} (the names must be equal)",
                            Where(dat_file, 1))
+    if config is None and dat_text is not None and profile.tool_data is None and profile.base_data is None:
+        # no robot data given: the frames the program records it was checked with (emit's CHECKED WITH)
+        from .backup import read_config_lines
+        from .emit import CHECKED_WITH
+        rec = [ln[len(CHECKED_WITH):] for ln in re.split(r"\r\n|\r|\n", dat_text) if ln.startswith(CHECKED_WITH)]
+        if rec:
+            config = read_config_lines("\n".join(rec), dat_file)
     interp = _Interp(src, dat, start_axes, profile, config)
     interp.run_block(src.body, src_file)
     return _sample(interp, src_file, controller)
@@ -862,7 +870,9 @@ def replay(src_path, start_axes=None, controller="krc2", profile=None):
     ``controller`` is "krc2" (KSS 5.x, default) or "krc4" (KSS 8.x), see :class:`kr5lib.motion.Controller`.
     ``profile``: the controller's data (:class:`kr5lib.motion.Profile`, e.g. from
     :func:`kr5lib.krl.backup.read_backup`); by default the controller's defaults, with the tools and
-    bases of the NAME_config.dat beside NAME.src when generate wrote one.
+    bases of the NAME_config.dat beside NAME.src when generate wrote one, else those the .dat records
+    it was checked with (its CHECKED WITH fold). A program that selects a tool or base known from
+    none of them is refused at the motion that selects it.
     Every error is a :class:`KrlError` ``FILE:LINE: what is wrong``.
     """
     src_path = os.fspath(src_path)
