@@ -913,3 +913,15 @@ def test_a_larger_cptp_rounds_a_ptp_corner_more():
         s = Program("B").home(qa).approximation(cptp_pct=cptp).ptp(qb, 100, approx=True).ptp(qc, 100).plan()
         miss.append(np.abs(s.axes - qb).max(axis=1).min())
     assert miss[0] < miss[1] < miss[2], miss
+
+
+@pytest.mark.parametrize("lines,line,msg", [
+    (["RSI ON"], 2, "RSI ON before RSI SETUP"),
+    (["RSI SETUP 192.168.1.60 6000", "RSI ON", "RSI ON"], 4, r"RSI ON twice: the monitor is on since .*in\.txt:3"),
+    (["RSI SETUP 192.168.1.60 6000", "RSI OFF"], 3, "RSI OFF without RSI ON"),
+])
+def test_rsi_out_of_sequence_is_refused_with_its_line(lines, line, msg, tmp_path):
+    f = tmp_path / "in.txt"
+    f.write_text("\n".join(["HOME AXIS 0 -90 90 0 30 0"] + lines) + "\n")
+    with pytest.raises(ProgramError, match=rf"in\.txt:{line}: {msg}"):
+        inputfmt.read_input(f)

@@ -399,7 +399,8 @@ class Program:
         its S and T, a speed outside 1..100 %, a CP speed that is not positive, a time that is
         not positive, a step count that is not a whole number of at least 2, a cycloid whose
         peak speed (eq. 4.6: 2 (qf - q0) / T) exceeds an axis's maximum, GO HOME without HOME,
-        and a first motion that starts from an unknown position.
+        a first motion that starts from an unknown position, and RSI out of sequence (ON before
+        SETUP, ON twice, OFF without ON).
         """
         from kr5lib import kuka, motion
 
@@ -408,6 +409,7 @@ class Program:
         current = None
         pending = None          # the approximated motion waiting for the one it blends into
         home = None
+        rsi_setup = rsi_on = None   # where RSI SETUP and the RSI ON in force are
         for cmd, st in states(self.commands, profile):
             w = cmd.where
             tool, base = st.tool, st.base
@@ -464,13 +466,25 @@ class Program:
             elif isinstance(cmd, (Tool, Base)):
                 continue
             elif isinstance(cmd, RsiSetup):
+                rsi_setup = w if w is not None else "an earlier RSI SETUP"
                 if not (0 < cmd.port < 65536):
                     raise ProgramError(f"RSI port {cmd.port} is not a port number (1..65535)", w)
                 if not re.fullmatch(r"(\d{1,3})\.(\d{1,3})\.(\d{1,3})\.(\d{1,3})", cmd.ip) or \
                         any(int(p) > 255 for p in cmd.ip.split(".")):
                     raise ProgramError(f"RSI address {cmd.ip!r} is not an IPv4 address like 192.168.1.60", w)
                 continue
-            elif isinstance(cmd, (RsiOn, RsiOff)):
+            elif isinstance(cmd, RsiOn):
+                if rsi_setup is None:
+                    raise ProgramError("RSI ON before RSI SETUP: the monitor it switches on is not made yet "
+                                       "(put RSI SETUP first)", w)
+                if rsi_on is not None:
+                    raise ProgramError(f"RSI ON twice: the monitor is on since {rsi_on} (RSI OFF first)", w)
+                rsi_on = w if w is not None else "an earlier RSI ON"
+                continue
+            elif isinstance(cmd, RsiOff):
+                if rsi_on is None:
+                    raise ProgramError("RSI OFF without RSI ON before it: there is no monitor to switch off", w)
+                rsi_on = None
                 continue
             else:
                 raise ProgramError(f"unknown command {cmd!r}", w)
