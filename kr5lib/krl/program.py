@@ -405,6 +405,18 @@ class Program:
         from kr5lib import kuka, motion
 
         profile = motion.profile_of(controller, profile)
+        # the same commands checked for the same controller a second time (generate's read, collision
+        # check and writer each ask): the answer of the first time
+        key = (controller, id(profile), tuple(map(id, self.commands)))
+        cached = getattr(self, "_resolved", None)
+        if cached is not None and cached[0] == key and cached[1] is profile and (cached[2] or not plan):
+            return list(cached[3])
+        out = self._resolve(plan, controller, profile)
+        self._resolved = (key, profile, bool(plan), list(out))
+        return out
+
+    def _resolve(self, plan, controller, profile):
+        from kr5lib import kuka, motion
         out = []
         current = None
         pending = None          # the approximated motion waiting for the one it blends into
@@ -497,10 +509,12 @@ class Program:
                                pending.where)
         if not plan:
             return out
+        motions = self._motions(out, profile)
         try:
-            motion.Controller(controller, profile).plan(self._motions(out, profile))
+            samples = motion.Controller(controller, profile).plan(motions)
         except motion.MotionError as exc:
             raise ProgramError(exc.message, exc.where) from None
+        self._planned = ((controller, id(profile), tuple(map(id, self.commands))), motions, samples)
         return out
 
     def plan(self, controller="krc2", profile=None):
@@ -530,11 +544,16 @@ class Program:
         """
         from kr5lib import cell, motion
         profile = motion.profile_of(controller, profile)
-        motions = self._motions(self.resolve(plan=False, controller=controller, profile=profile), profile)
-        try:
-            samples = motion.Controller(controller, profile).plan(motions)
-        except motion.MotionError as exc:
-            raise ProgramError(exc.message, exc.where) from None
+        resolved = self.resolve(plan=False, controller=controller, profile=profile)
+        planned = getattr(self, "_planned", None)
+        if planned is not None and planned[0] == (controller, id(profile), tuple(map(id, self.commands))):
+            motions, samples = planned[1], planned[2]          # planned already when it was checked
+        else:
+            motions = self._motions(resolved, profile)
+            try:
+                samples = motion.Controller(controller, profile).plan(motions)
+            except motion.MotionError as exc:
+                raise ProgramError(exc.message, exc.where) from None
         cell.check_program(samples, motions, cell_urdf, tool)
         return samples
 
