@@ -1,4 +1,5 @@
 """The controller model (kr5lib.motion): one model for generate's checks and the replay."""
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -471,3 +472,52 @@ def test_a_lin_that_only_its_cp_limits_bind_follows_the_trapezoid_in_its_path_le
         along = np.linalg.norm(smp.pose[:, :3] - [800.0, 0.0, 1000.0], axis=1)
         assert abs(smp.duration - duration) < 1e-3
         assert np.max(np.abs(along - s * length)) < 0.02
+
+
+def _decisions(p):
+    """(generate's message or None, replay's message or None, the replay's log or None)."""
+    try:
+        p.resolve()
+        gen = None
+    except ProgramError as exc:
+        gen = exc.message
+    try:
+        log = krl_of(Unplanned(p.name, p.commands))
+        rep = None
+    except KrlError as exc:
+        log, rep = None, exc.message
+    return gen, rep, log
+
+
+def _lin_between(q_start, q_end, vel=0.5):
+    S, T = (int(v) for v in kuka.status_turn(q_end))
+    return Program("SING").home(q_start).lin(kuka.forward(q_end).round(6), S, T, vel)
+
+
+def _shoulder_lin():
+    """The wrist centre passes 5 mm from the A1 axis (the flange 115 mm beyond it, pointing forward)."""
+    q0 = kuka.closest(kuka.inverse([120, -100, 1100, 0, 0, 0]), [87, -154, 121, -88, 88, 57])
+    S, T = (int(v) for v in kuka.status_turn(q0))
+    return Program("SING").home(q0).lin([120, 100, 1100, 0, 0, 0], S, T, 0.5)
+
+
+@pytest.mark.parametrize("case,p,word", [
+    ("wrist", _near_wrist_lin(2.0, vel=0.5), "wrist singularity"),
+    ("wrist, slow", _near_wrist_lin(20.0, vel=0.1), None),
+    ("shoulder", _shoulder_lin(), "shoulder singularity (the wrist centre 5.0 mm from the A1 axis)"),
+    ("elbow", _lin_between(np.array([0, -40, 40, 0, 40, 0.0]), np.array([0, -50, 12, 0, 40, 0.0]), 1.0),
+     "elbow singularity"),
+])
+def test_near_singular_paths_get_one_decision_and_no_log_exceeds_an_axis_speed(case, p, word):
+    """Wrist, shoulder and elbow: generate and replay refuse with the same message (naming the
+    axis, its speed, the time and the singularity) or both accept; an accepted log never commands
+    an axis beyond Table 4.1."""
+    gen, rep, log = _decisions(p)
+    assert gen == rep, (case, gen, rep)
+    if word is None:
+        assert gen is None, gen
+        speed = np.abs(log.axes_vel).max(axis=0)
+        assert (speed <= kuka.VMAX * (1 + motion.AXIS_SPEED_TOL)).all(), (case, speed)
+    else:
+        assert re.search(r"would need A\d at \d+ deg/s, beyond its", gen) and "s after its start" in gen, gen
+        assert word in gen, gen
