@@ -498,11 +498,10 @@ class _CpPiece:
         self.m = m
         self.kind = m.kind
         self.start = np.asarray(start_deg, float)
-        base, tool = _frame(m.base), _frame(m.tool)
-        self.base, self.tool, self.inv_tool = base, tool, np.linalg.inv(tool)
-        inv_base = np.linalg.inv(base)
-        T0 = inv_base @ kuka.forward_matrix(self.start) @ tool       # TCP in $BASE
-        T1 = inv_base @ kuka.forward_matrix(m.axes_deg) @ tool
+        self.tool_frame, self.base_frame = tuple(m.tool), tuple(m.base)
+        # the TCP in $BASE at both ends (frames composed by kuka, the one place that does it)
+        T0 = kuka.flange_to_tcp(kuka.forward_matrix(self.start), tool=m.tool, base=m.base)
+        T1 = kuka.flange_to_tcp(kuka.forward_matrix(m.axes_deg), tool=m.tool, base=m.base)
         self.T0, self.T1 = T0, T1
         if isinstance(m, Circ):
             Ta = _frame(m.aux_mm)
@@ -525,7 +524,7 @@ class _CpPiece:
             F = trajectory.lin(self.T0, self.T1, s)
         else:
             F = trajectory.circ(self.T0, self.Ta, self.T1, s)
-        return self.base @ F
+        return kuka.tcp_to_flange(F, base=self.base_frame)        # $BASE F: the TCP frames in $ROBROOT
 
     def tangent(self, at_end):
         F = self.tcp_frames([1.0 - 1e-4, 1.0] if at_end else [0.0, 1e-4])
@@ -540,7 +539,7 @@ class _CpPiece:
         s = cp_grid(self.length, self.ori)
         self.s = s
         F = self.tcp_frames(s)
-        path = trajectory.path_axes(F @ self.inv_tool, self.start, wrist_tol_deg=0.0, elbow_tol_deg=0.0,
+        path = trajectory.path_axes(kuka.tcp_to_flange(F, tool=self.tool_frame), self.start, wrist_tol_deg=0.0, elbow_tol_deg=0.0,
                                     shoulder_tol_mm=0.0, jump_deg=45.0)
         axes = path.axes
         for v in path.problems:
@@ -548,7 +547,7 @@ class _CpPiece:
             pct = 100 * s[min(k, len(s) - 1)]
             if v.kind == "unreachable":
                 k = int(round(v.t_start))
-                p = np.linalg.inv(self.base) @ F[k]
+                p = kuka.flange_to_tcp(F[k], base=self.base_frame)
                 raise MotionError(f"{kind} leaves the robot's reach {100 * s[k]:.0f} % along the path "
                                   f"(at X {p[0, 3]:.1f} Y {p[1, 3]:.1f} Z {p[2, 3]:.1f} mm)", m.where)
             if v.kind == "range":
@@ -983,7 +982,7 @@ class Controller:
             T = Tf
         for key in framed:
             rows = np.isin(ref, [k for k, v in keys.items() if v == key])
-            T[rows] = np.linalg.inv(_frame(key[1])) @ Tf[rows] @ _frame(key[0])
+            T[rows] = kuka.flange_to_tcp(Tf[rows], tool=key[0], base=key[1])
             pose = None
         if pose is None:
             pose = kuka.matrix_to_pose(T)
@@ -1020,7 +1019,7 @@ def _check_axis_speeds(t, vel, starts, motions):
 def _cp_sampler(pieces, offs, q_start):
     """Axes of a run of CP pieces overlapping at their corners: displacements added, rotations composed."""
     W0 = pieces[0].tcp_frames([0.0])[0]
-    inv_tool = pieces[0].inv_tool
+    tool = pieces[0].tool_frame
     ends = [(p.tcp_frames([0.0])[0], p.tcp_frames([1.0])[0]) for p in pieces]
     start = np.asarray(q_start, float)
     final = pieces[-1].m.axes_deg.copy()
@@ -1045,7 +1044,7 @@ def _cp_sampler(pieces, offs, q_start):
             R = R @ (A[:3, :3].T @ F[:, :3, :3])
         W = np.zeros((N, 4, 4))
         W[:, :3, :3], W[:, :3, 3], W[:, 3, 3] = R, P, 1.0
-        path = trajectory.path_axes(W @ inv_tool, start, wrist_tol_deg=0.0, elbow_tol_deg=0.0,
+        path = trajectory.path_axes(kuka.tcp_to_flange(W, tool=tool), start, wrist_tol_deg=0.0, elbow_tol_deg=0.0,
                                     shoulder_tol_mm=0.0, jump_deg=360.0, check_start=False)
         axes = path.axes
         axes[tr >= total - 1e-12] = final

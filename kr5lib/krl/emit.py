@@ -28,16 +28,20 @@ Two controllers (``controller=`` "krc2", the default, or "krc4"; :data:`CONTROLL
 
 Inline forms: the folds that are exactly a KSS inline form -- PTP, LIN or CIRC to a point of the
 .dat with its PDAT/LDAT and FDAT, and WAIT SEC -- carry the ``;%{PE}`` header after their text,
-so the teach pendant opens them as forms; HOME (it defines its own XHOME), the cycloid, the
-frames and RSI are plain folds, shown as code. ``%R`` is the form's version: 5.5.33 (KSS 5) and
+so the teach pendant opens them as forms; HOME, the cycloid, the
+tool and base writes and RSI are plain folds, shown as code. ``%R`` is the form's version: 5.5.33 (KSS 5) and
 8.3.48 (KSS 8), versions seen in public backups; ASSUMED to be accepted by other 5.x / 8.x.
 
 Frames: the controller's BAS(#PTP_PARAMS) and BAS(#CP_PARAMS) call FRAMES(), which loads
 ``$TOOL = TOOL_DATA[FDAT_ACT.TOOL_NO]`` and ``$BASE = BASE_DATA[FDAT_ACT.BASE_NO]`` (0: no tool,
-world base) before every inline-form motion (KSS 5 bas.src, the repository above). A $TOOL set
-by hand would be lost at the next motion, so TOOL FRAME writes its frame into
-``TOOL_DATA[1]`` (BASE FRAME into ``BASE_DATA[1]``) and the FDAT of every later motion selects
-tool 1 (base 1). This overwrites tool 1 and base 1 of the robot's own tables.
+world base) before every inline-form motion (KSS 5 bas.src, the repository above). Those tables,
+``LOAD_DATA`` and the global ``XHOME`` are the robot's calibrated data in its $config.dat: the
+program selects the tool and base numbers of the input (TOOL n, BASE n; tool 1 when only TOOL
+FRAME is given) in the FDAT of every motion, says the frames it was checked with in a comment, in
+its .dat's CHECKED WITH fold and in ``NAME_config.dat`` (:func:`config_snippet`), and assigns them
+only with ``write_frames`` (TOOL_DATA[n] with LOAD_DATA[n], BASE_DATA[n]). HOME moves to the
+global XHOME when HOME AXIS is the profile's XHOME, else to the program's own XPHOME; ``$H_POS``
+is never assigned. A PTP approximated into a LIN or CIRC is written ``C_PTP C_DIS``.
 
 Size: KUKA publishes no limit for a program. A KR C4 under KSS 8.3 was reported to hold about
 4 MB of programs in all in its RAM drive (robot-forum.com, thread 49620 "KRC4 program
@@ -87,7 +91,7 @@ from .numbers import (TWO_PI_TEXT, _vel_divisors, _vmax, cycloid_end_wait, cyclo
                       whole_percent)
 
 __all__ = ["emit", "write_program", "config_snippet", "fmt_real", "whole_percent", "cycloid_steps", "cycloid_levels", "TWO_PI_TEXT",
-           "HEADER", "Controller", "CONTROLLERS", "MAX_PROGRAM_BYTES"]
+           "HEADER", "Dialect", "CONTROLLERS", "MAX_PROGRAM_BYTES"]
 
 HEADER = ("&ACCESS RVP", "&REL 1", r"&PARAM TEMPLATE = C:\KRC\Roboter\Template\vorgabe",
           "&PARAM EDITMASK = *")
@@ -99,8 +103,9 @@ DEFAULT_LOAD = "{M -1.0,CM {X 0.0,Y 0.0,Z 0.0,A 0.0,B 0.0,C 0.0},J {X 0.0,Y 0.0,
 
 
 @dataclass(frozen=True)
-class Controller:
-    """What one controller's programs look like: header, data-list fields, RSI version.
+class Dialect:
+    """The KRL one controller's programs are written in: header, data-list fields, RSI version
+    (the controller's motion model is :class:`kr5lib.motion.Controller`).
 
     ``pdat_extra``, ``ldat_extra`` and ``fdat_extra`` are the fields after VEL, ACC, APO_DIST
     (after TOOL_NO, BASE_NO for FDAT), in the controller's order, each with the text it is
@@ -123,13 +128,13 @@ class Controller:
 
 
 CONTROLLERS = {
-    "krc2": Controller(
+    "krc2": Dialect(
         "krc2", "KR C2 (KSS 5.x)", HEADER, "5.5.33",
         ldat_extra=(("APO_FAC", "50.0"), ("ORI_TYP", "#VAR")),
         pdat_extra=(),
         fdat_extra=(("IPO_FRAME", "#BASE"), ("POINT2[]", '" "')),
         cdis="C_DIS", ini_fold=";FOLD INI", rsi=2),
-    "krc4": Controller(
+    "krc4": Dialect(
         "krc4", "KR C4 (KSS 8.x)",
         ("&ACCESS RVP", "&REL 1", "&PARAM EDITMASK = *", r"&PARAM TEMPLATE = C:\KRC\Roboter\Template\vorgabe",
          r"&PARAM DISKPATH = KRC:\R1\Program"), "8.3.48",
@@ -142,7 +147,7 @@ CONTROLLERS = {
 
 
 def _controller(key):
-    if isinstance(key, Controller):
+    if isinstance(key, Dialect):
         return key
     try:
         return CONTROLLERS[key]
