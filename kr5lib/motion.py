@@ -28,9 +28,10 @@ approximation) and the KR C2 machine data description):
   joined by via-point blends, each move cruising at its synchronised speed and the speed changing
   linearly from one move's to the next's, centred on the via point, in the shortest time the
   accelerations allow. A blend reaches ``|v| tau / 2`` before and after its point (tau its time,
-  v the fastest axis's speed); where that is more than its distance
-  ``$APO.CPTP / 100 * APO_DIS_PTP_DEG`` (APO_DIS_PTP_DEG = 90 deg, ASSUMED, the machine datum
-  $APO_DIS_PTP[1..6] of a KR C2 as delivered), the moves are planned with their own braking and
+  v the fastest axis's speed), at least its distance ``$APO.CPTP / 100 * $APO_DIS_PTP`` (the
+  profile's machine datum, 90 deg as delivered) bounded by half the shorter of the two moves, so a
+  larger CPTP rounds the corner more; where the accelerations need more than that distance, the
+  moves are planned with their own braking and
   acceleration and overlap as the CP motions below do: the next one starts when the fastest axis
   is within the distance of the point. So CPTP 1 passes close to the point, CPTP 100 far from it.
   Every move lasts at least one interpolation cycle.
@@ -40,21 +41,24 @@ approximation) and the KR C2 machine data description):
   $VEL.ORI1 and $ACC.ORI1, whichever is slower), as the manual describes. The axes come from
   :func:`kr5lib.trajectory.path_axes` on the branch (status S) of the start -- ONE routine for
   every Cartesian path, on ONE grid (:func:`cp_grid`: at most 1 mm and 0.5 deg apart).
-* Axis speeds on a CP path: the controller keeps the path and lowers the path speed where an
-  axis would exceed its Table 4.1 speed ($CP_VEL_TYPE = #VAR_ALL of KSS 5.x: "the CP velocity is
-  reduced when an axis reaches its limit"). The model does the same with the fastest time law
-  within $VEL.CP, $ACC.CP and every axis speed on the grid (a forward-backward pass over the grid).
-  Every such slowing is reported in ``Samples.warnings`` with the axis and the time; a motion that
-  would have to go below CP_SPEED_FLOOR (1 %, ASSUMED) of its programmed speed is refused with the
-  axis, the time, the speed it would need and the reason -- near a singularity, found by the
-  condition number of the Jacobian (:func:`kr5lib.velocity.condition_number`).
+* Axis speeds on a CP path, by the profile's $CP_VEL_TYPE (:class:`Profile`): with #CONSTANT,
+  the controller's default, the path speed is not reduced, and a CP motion that would need an axis
+  beyond its Table 4.1 speed is refused with the axis, the speed, the time and the reason; with
+  #VAR_ALL the model keeps the path and takes the fastest time law within $VEL.CP, $ACC.CP and
+  every axis speed on the grid (a forward-backward pass), reported in ``Samples.warnings`` with the
+  axis and the time, and a motion that would have to go below CP_SPEED_FLOOR (1 %, ASSUMED) of its
+  programmed speed is refused all the same. The reason names a singularity nearby, found by the
+  condition number of the Jacobian (:func:`kr5lib.velocity.condition_number`). Every sample of a
+  plan is checked last: no commanded axis speed above Table 4.1 reaches a log.
 * C_DIS, C_ORI, C_VEL between CP motions (and LIN to CIRC): the two motions overlap -- the next
   one starts while the first one brakes, and the TCP follows the sum of both displacements
   (positions add, rotations compose). The overlap starts when the TCP is within $APO.CDIS mm of
   the corner (C_DIS), its orientation within $APO.CORI deg (C_ORI), or its speed down to
   $APO.CVEL % (C_VEL), and is never longer than the braking of the first or the acceleration of
-  the second, nor longer than the second needs for $APO.CDIS: the rounded path leaves the corner
-  path within the distance before the corner and joins the next path within it after. The two
+  the second, nor longer than the second needs for $APO.CDIS. For C_DIS the braking of the first
+  and the acceleration of the second are spread over $APO.CDIS (at most half the shorter segment,
+  as KUKA limits it): the rounded path leaves the first line that far before the corner and joins
+  the next that far after it. The two
   ramps that overlap are planned at ``$ACC.CP / (2 sin(theta / 2))`` (theta the angle between the
   two paths at the corner) when that is less than $ACC.CP, so the TCP acceleration of their sum
   stays within $ACC.CP.
