@@ -28,9 +28,10 @@ approximation) and the KR C2 machine data description):
   joined by via-point blends, each move cruising at its synchronised speed and the speed changing
   linearly from one move's to the next's, centred on the via point, in the shortest time the
   accelerations allow. A blend reaches ``|v| tau / 2`` before and after its point (tau its time,
-  v the fastest axis's speed); where that is more than its distance
-  ``$APO.CPTP / 100 * APO_DIS_PTP_DEG`` (APO_DIS_PTP_DEG = 90 deg, ASSUMED, the machine datum
-  $APO_DIS_PTP[1..6] of a KR C2 as delivered), the moves are planned with their own braking and
+  v the fastest axis's speed), at least its distance ``$APO.CPTP / 100 * $APO_DIS_PTP`` (the
+  profile's machine datum, 90 deg as delivered) bounded by half the shorter of the two moves, so a
+  larger CPTP rounds the corner more; where the accelerations need more than that distance, the
+  moves are planned with their own braking and
   acceleration and overlap as the CP motions below do: the next one starts when the fastest axis
   is within the distance of the point. So CPTP 1 passes close to the point, CPTP 100 far from it.
   Every move lasts at least one interpolation cycle.
@@ -40,21 +41,24 @@ approximation) and the KR C2 machine data description):
   $VEL.ORI1 and $ACC.ORI1, whichever is slower), as the manual describes. The axes come from
   :func:`kr5lib.trajectory.path_axes` on the branch (status S) of the start -- ONE routine for
   every Cartesian path, on ONE grid (:func:`cp_grid`: at most 1 mm and 0.5 deg apart).
-* Axis speeds on a CP path: the controller keeps the path and lowers the path speed where an
-  axis would exceed its Table 4.1 speed ($CP_VEL_TYPE = #VAR_ALL of KSS 5.x: "the CP velocity is
-  reduced when an axis reaches its limit"). The model does the same with the fastest time law
-  within $VEL.CP, $ACC.CP and every axis speed on the grid (a forward-backward pass over the grid).
-  Every such slowing is reported in ``Samples.warnings`` with the axis and the time; a motion that
-  would have to go below CP_SPEED_FLOOR (1 %, ASSUMED) of its programmed speed is refused with the
-  axis, the time, the speed it would need and the reason -- near a singularity, found by the
-  condition number of the Jacobian (:func:`kr5lib.velocity.condition_number`).
+* Axis speeds on a CP path, by the profile's $CP_VEL_TYPE (:class:`Profile`): with #CONSTANT,
+  the controller's default, the path speed is not reduced, and a CP motion that would need an axis
+  beyond its Table 4.1 speed is refused with the axis, the speed, the time and the reason; with
+  #VAR_ALL the model keeps the path and takes the fastest time law within $VEL.CP, $ACC.CP and
+  every axis speed on the grid (a forward-backward pass), reported in ``Samples.warnings`` with the
+  axis and the time, and a motion that would have to go below CP_SPEED_FLOOR (1 %, ASSUMED) of its
+  programmed speed is refused all the same. The reason names a singularity nearby, found by the
+  condition number of the Jacobian (:func:`kr5lib.velocity.condition_number`). Every sample of a
+  plan is checked last: no commanded axis speed above Table 4.1 reaches a log.
 * C_DIS, C_ORI, C_VEL between CP motions (and LIN to CIRC): the two motions overlap -- the next
   one starts while the first one brakes, and the TCP follows the sum of both displacements
   (positions add, rotations compose). The overlap starts when the TCP is within $APO.CDIS mm of
   the corner (C_DIS), its orientation within $APO.CORI deg (C_ORI), or its speed down to
   $APO.CVEL % (C_VEL), and is never longer than the braking of the first or the acceleration of
-  the second, nor longer than the second needs for $APO.CDIS: the rounded path leaves the corner
-  path within the distance before the corner and joins the next path within it after. The two
+  the second, nor longer than the second needs for $APO.CDIS. For C_DIS the braking of the first
+  and the acceleration of the second are spread over $APO.CDIS (at most half the shorter segment,
+  as KUKA limits it): the rounded path leaves the first line that far before the corner and joins
+  the next that far after it. The two
   ramps that overlap are planned at ``$ACC.CP / (2 sin(theta / 2))`` (theta the angle between the
   two paths at the corner) when that is less than $ACC.CP, so the TCP acceleration of their sum
   stays within $ACC.CP.
@@ -81,17 +85,87 @@ import numpy as np
 from kr5lib import kuka, trajectory, velocity
 
 __all__ = [
-    "IPO_CYCLE_S", "ACC_CP_MAX", "VEL_CP_MAX", "VEL_ORI_DEFAULT", "ACC_ORI_DEFAULT", "APO_DIS_PTP_DEG",
+    "IPO_CYCLE_S", "Profile", "PROFILES", "profile_of", "ACC_CP_MAX", "VEL_CP_MAX", "VEL_ORI_DEFAULT", "ACC_ORI_DEFAULT", "APO_DIS_PTP_DEG",
     "CP_SPEED_FLOOR", "SERVO_DELAY_S", "SERVO_LAG_S", "MotionError", "Apo", "Ptp", "Lin", "Circ", "Wait",
     "Samples", "Controller", "plan", "cp_grid", "servo_measured",
 ]
 
 IPO_CYCLE_S = 0.012
-ACC_CP_MAX = 2.3            # m/s^2 at $ACC.CP 100 % (ASSUMED, a KR C2 default)
 VEL_CP_MAX = 2.0            # m/s, the largest $VEL.CP
-VEL_ORI_DEFAULT = 400.0     # deg/s, $VEL.ORI1 after BAS(#INITMOV) (ASSUMED)
-ACC_ORI_DEFAULT = 1000.0    # deg/s^2, $ACC.ORI1 (ASSUMED)
-APO_DIS_PTP_DEG = 90.0      # deg, the machine datum $APO_DIS_PTP[1..6] (ASSUMED)
+
+
+@dataclass(frozen=True)
+class Profile:
+    """The controller's data that change the motion: defaults of ``$config.dat``, ``$machine.dat``
+    and ``$custom.dat`` (see docs/kr5-arc.md, "The controller profile", for each value's source).
+
+    ``def_acc_ptp``: DEF_ACC_PTP (%), what bas.src's ACC_PTP makes of a PDAT ACC of 100 % when
+    ``adap_acc`` is "#NONE" ($ACC_AXIS = DEF_ACC_PTP * ACC / 100); with the dynamic model
+    (#STEP1, #STEP2) the percent is used as it is. ``acc_cp`` DEF_ACC_CP (m/s^2), ``vel_ori``
+    DEF_VEL_ORI1/2 (deg/s), ``acc_ori`` DEF_ACC_ORI1/2 (deg/s^2), ``vel_cp`` DEF_VEL_CP (m/s);
+    ``apo_dis_ptp`` $APO_DIS_PTP[1..6] (deg); ``apo`` DEF_APO_CPTP (%), DEF_APO_CDIS (mm),
+    DEF_APO_CORI (deg), DEF_APO_CVEL (%), what BAS(#INITMOV) sets; ``cp_vel_type`` $CP_VEL_TYPE:
+    "#CONSTANT" (the path speed is not reduced at an axis limit: a CP motion that would need an
+    axis beyond its speed is refused, as the controller stops it) or "#VAR_ALL" (the path is slowed
+    within the axis speeds, with a warning); ``pdefault``/``ldefault`` the VEL, ACC, APO_DIST of
+    PDEFAULT and LDEFAULT; ``apo_mode`` PDEFAULT's APO_MODE (KSS 8) or None; ``source`` where the
+    values come from (printed in the replay's log). ``tool_data``, ``base_data`` ({n: X..C}),
+    ``load_data`` ({n: KRL text}) and ``xhome`` (A1..A6) are the robot's own data when a backup
+    gives them (None: unknown; XHOME is then KUKA's {0, -90, 90, 0, 0, 0}).
+
+    >>> PROFILES["krc2"].def_acc_ptp, PROFILES["krc4"].vel_ori, PROFILES["krc4"].apo_mode
+    (50.0, 100.0, '#CDIS')
+    """
+    key: str
+    source: str
+    def_acc_ptp: float = 50.0
+    adap_acc: str = "#NONE"
+    vel_cp: float = 2.0
+    acc_cp: float = 2.3
+    vel_ori: float = 200.0
+    acc_ori: float = 100.0
+    apo_dis_ptp: tuple = (90.0,) * 6
+    apo: tuple = (50.0, 3.0, 5.0, 100.0)
+    cp_vel_type: str = "#CONSTANT"
+    pdefault: tuple = (100.0, 100.0, 100.0)
+    ldefault: tuple = (2.0, 100.0, 100.0)
+    apo_mode: str | None = None
+    tool_data: dict | None = None
+    base_data: dict | None = None
+    load_data: dict | None = None
+    xhome: tuple | None = None
+
+    def acc_axis(self, acc_pct):
+        """$ACC_AXIS (%, not rounded) after BAS's ACC_PTP for a PDAT ACC of ``acc_pct`` %."""
+        acc = min(float(acc_pct), 100.0)
+        return self.def_acc_ptp * acc / 100.0 if self.adap_acc == "#NONE" else acc
+
+    def replace(self, **kw):
+        import dataclasses
+        return dataclasses.replace(self, **kw)
+
+
+PROFILES = {
+    "krc2": Profile("krc2", "KR C2, KSS 5.x defaults (docs/kr5-arc.md)"),
+    "krc4": Profile("krc4", "KR C4, KSS 8.x defaults (docs/kr5-arc.md)", acc_cp=1.5, vel_ori=100.0, acc_ori=250.0,
+                    apo_mode="#CDIS"),
+}
+
+
+def profile_of(controller="krc2", profile=None):
+    """The :class:`Profile` in force: ``profile`` when given, else the controller's defaults."""
+    if profile is not None:
+        return profile
+    if controller not in PROFILES:
+        raise ValueError(f"controller must be 'krc2' or 'krc4', got {controller!r}")
+    return PROFILES[controller]
+
+
+# the KSS 5.x defaults under their former names (the motions' defaults)
+ACC_CP_MAX = PROFILES["krc2"].acc_cp            # m/s^2 at $ACC.CP 100 %, DEF_ACC_CP
+VEL_ORI_DEFAULT = PROFILES["krc2"].vel_ori      # deg/s, $VEL.ORI1 after BAS(#INITMOV), DEF_VEL_ORI1
+ACC_ORI_DEFAULT = PROFILES["krc2"].acc_ori      # deg/s^2, $ACC.ORI1, DEF_ACC_ORI1
+APO_DIS_PTP_DEG = PROFILES["krc2"].apo_dis_ptp[0]   # deg, the machine datum $APO_DIS_PTP[1..6]
 CP_SPEED_FLOOR = 0.01       # a CP motion slower than this part of its speed is refused (ASSUMED)
 CP_AXIS_SHARE = 0.99        # a slowed CP path keeps every axis within this share of its speed (ASSUMED:
                             # the margin for the axes between the grid points and the 12 ms samples)
@@ -340,7 +414,7 @@ def _ptp_plan(q0, q1, vel_pct, acc_pct, kind):
     return tm, sample
 
 
-def _chain(q_start, run, vmax, amax):
+def _chain(q_start, run, vmax, amax, apo_dis_ptp=APO_DIS_PTP_DEG):
     """Plan a chain of C_PTP moves: velocities, via-point blends; return (sampler, node times, deviations).
 
     ``run``: the Ptp moves (each with axes_deg, vel_pct, acc_pct and apo.cptp_pct). The sampler
@@ -353,7 +427,7 @@ def _chain(q_start, run, vmax, amax):
     Vlim = np.vstack([m.vel_pct for m in run]) / 100.0 * vmax          # (n, 6) deg/s
     Alim = np.vstack([m.acc_pct for m in run]) / 100.0 * amax
     # the blend of via point k (k = 1 .. n-1, the end of move k-1) within its approximation distance
-    dist = np.array([np.inf] + [m.apo.cptp_pct / 100.0 * APO_DIS_PTP_DEG for m in run[:-1]] + [np.inf])
+    dist = np.array([np.inf] + [m.apo.cptp_pct / 100.0 * apo_dis_ptp for m in run[:-1]] + [np.inf])
     D = np.max(np.abs(delta) / Vlim, axis=1)                           # cruise time of each move
     D = np.maximum(D, IPO_CYCLE_S)                                     # at least one cycle
     Anode = np.vstack([Alim[:1], np.minimum(Alim[:-1], Alim[1:]), Alim[-1:]])   # (n+1, 6)
@@ -363,6 +437,15 @@ def _chain(q_start, run, vmax, amax):
         Vpad[1:-1] = V
         dV = Vpad[1:] - Vpad[:-1]                                      # (n+1, 6)
         tau = np.max(np.abs(dV) / Anode, axis=1)                       # (n+1,)
+        if n > 1:
+            # the blend begins where the fastest axis is its CPTP distance from the via point, at most
+            # (nearly) half of the shorter move: a larger $APO.CPTP rounds the corner more
+            vside = np.maximum(np.abs(V[:-1]).max(axis=1), np.abs(V[1:]).max(axis=1))
+            span = np.minimum(np.abs(delta[:-1]).max(axis=1), np.abs(delta[1:]).max(axis=1))
+            d_eff = np.minimum(dist[1:-1], 0.5 * (1.0 - 1e-6) * span)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t_d = np.where(vside > 0, 2.0 * d_eff / vside, 0.0)
+            tau[1:-1] = np.maximum(tau[1:-1], t_d)
         need = (tau[:-1] + tau[1:]) / 2.0
         over = need > D * (1 + 1e-9)
         if not over.any():
@@ -420,11 +503,10 @@ class _CpPiece:
         self.m = m
         self.kind = m.kind
         self.start = np.asarray(start_deg, float)
-        base, tool = _frame(m.base), _frame(m.tool)
-        self.base, self.tool, self.inv_tool = base, tool, np.linalg.inv(tool)
-        inv_base = np.linalg.inv(base)
-        T0 = inv_base @ kuka.forward_matrix(self.start) @ tool       # TCP in $BASE
-        T1 = inv_base @ kuka.forward_matrix(m.axes_deg) @ tool
+        self.tool_frame, self.base_frame = tuple(m.tool), tuple(m.base)
+        # the TCP in $BASE at both ends (frames composed by kuka, the one place that does it)
+        T0 = kuka.flange_to_tcp(kuka.forward_matrix(self.start), tool=m.tool, base=m.base)
+        T1 = kuka.flange_to_tcp(kuka.forward_matrix(m.axes_deg), tool=m.tool, base=m.base)
         self.T0, self.T1 = T0, T1
         if isinstance(m, Circ):
             Ta = _frame(m.aux_mm)
@@ -447,7 +529,7 @@ class _CpPiece:
             F = trajectory.lin(self.T0, self.T1, s)
         else:
             F = trajectory.circ(self.T0, self.Ta, self.T1, s)
-        return self.base @ F
+        return kuka.tcp_to_flange(F, base=self.base_frame)        # $BASE F: the TCP frames in $ROBROOT
 
     def tangent(self, at_end):
         F = self.tcp_frames([1.0 - 1e-4, 1.0] if at_end else [0.0, 1e-4])
@@ -462,7 +544,7 @@ class _CpPiece:
         s = cp_grid(self.length, self.ori)
         self.s = s
         F = self.tcp_frames(s)
-        path = trajectory.path_axes(F @ self.inv_tool, self.start, wrist_tol_deg=0.0, elbow_tol_deg=0.0,
+        path = trajectory.path_axes(kuka.tcp_to_flange(F, tool=self.tool_frame), self.start, wrist_tol_deg=0.0, elbow_tol_deg=0.0,
                                     shoulder_tol_mm=0.0, jump_deg=45.0)
         axes = path.axes
         for v in path.problems:
@@ -470,7 +552,7 @@ class _CpPiece:
             pct = 100 * s[min(k, len(s) - 1)]
             if v.kind == "unreachable":
                 k = int(round(v.t_start))
-                p = np.linalg.inv(self.base) @ F[k]
+                p = kuka.flange_to_tcp(F[k], base=self.base_frame)
                 raise MotionError(f"{kind} leaves the robot's reach {100 * s[k]:.0f} % along the path "
                                   f"(at X {p[0, 3]:.1f} Y {p[1, 3]:.1f} Z {p[2, 3]:.1f} mm)", m.where)
             if v.kind == "range":
@@ -505,9 +587,7 @@ class _CpPiece:
             self.duration = 0.0
             self.slow = None
             return
-        prog = min(m.vel_m_s * 1000.0 / L if L > 1e-9 else np.inf, m.ori_deg_s / ori if ori > 1e-9 else np.inf)
-        acc = min(m.acc_m_s2 * 1000.0 / L if L > 1e-9 else np.inf,
-                  m.ori_acc_deg_s2 / ori if ori > 1e-9 else np.inf)
+        prog, acc = self.prog_acc()
         dq = np.abs(np.gradient(self.axes, s, axis=0))                 # deg per unit s
         with np.errstate(divide="ignore"):
             ax_lim = np.min(np.where(dq > 0, vmax / dq, np.inf), axis=1)
@@ -535,8 +615,18 @@ class _CpPiece:
         self.duration = float(self.t_grid[-1])
         self.prog = prog
 
-    def refuse_or_note(self):
-        """None, or the note on a slowed motion; MotionError when it would be too slow."""
+    def prog_acc(self):
+        """The programmed rate and acceleration in path fractions (1/s, 1/s^2): $VEL.CP and $ACC.CP
+        over the length, or $VEL.ORI1 and $ACC.ORI1 over the turn, whichever is slower."""
+        m, L, ori = self.m, self.length, self.ori
+        prog = min(m.vel_m_s * 1000.0 / L if L > 1e-9 else np.inf, m.ori_deg_s / ori if ori > 1e-9 else np.inf)
+        acc = min(m.acc_m_s2 * 1000.0 / L if L > 1e-9 else np.inf,
+                  m.ori_acc_deg_s2 / ori if ori > 1e-9 else np.inf)
+        return prog, acc
+
+    def refuse_or_note(self, cp_vel_type="#VAR_ALL"):
+        """None, or the note on a slowed motion; MotionError when it would be too slow, or when
+        $CP_VEL_TYPE is #CONSTANT (the controller does not slow the path: it stops the motion)."""
         if self.slow is None:
             return None
         k, j, ratio, need = self.slow
@@ -545,6 +635,12 @@ class _CpPiece:
         cond = float(velocity.condition_number(self.axes[k]))
         why = (f"it passes near {_singularity_name(self.axes[k])}, Jacobian condition {cond:.0f}"
                if cond > SINGULAR_CONDITION else "its axes turn fast for this path")
+        if cp_vel_type == "#CONSTANT":
+            raise MotionError(f"{self.kind} would need A{j + 1} at {need:.0f} deg/s, beyond its {kuka.VMAX[j]:g} deg/s, "
+                              f"{100 * self.s[k]:.0f} % along the path ({when:.3f} s after its start when slowed to "
+                              f"{100 * ratio:.0f} %): {why}; with $CP_VEL_TYPE #CONSTANT (the controller's default) "
+                              "the path speed is not reduced and the controller stops the motion: lower $VEL.CP, "
+                              "move there with PTP or choose another path", m.where)
         if ratio < CP_SPEED_FLOOR:
             raise MotionError(f"{self.kind} would need A{j + 1} at {need:.0f} deg/s, {need / kuka.VMAX[j]:.1f} times "
                               f"its {kuka.VMAX[j]:g} deg/s, {100 * self.s[k]:.0f} % along the path ({when:.3f} s after "
@@ -596,7 +692,7 @@ def _overlap(a, b):
     m = a.m
     crit = [a.braking_time(), b.accel_time()]
     if m.approx == "C_DIS":
-        d = m.apo.cdis_mm
+        d = min(m.apo.cdis_mm, a.length / 2.0, b.length / 2.0) if a.length > 1e-9 and b.length > 1e-9 else m.apo.cdis_mm
         if a.length > 1e-9:
             crit.append(a.duration - a.time_of(max(0.0, 1.0 - d / a.length)))
         if b.length > 1e-9:
@@ -644,10 +740,12 @@ class Controller:
     assumes is one stated number, JERK_BLEND.
     """
 
-    def __init__(self, kind="krc2"):
+    def __init__(self, kind="krc2", profile=None):
         if kind not in ("krc2", "krc4"):
             raise ValueError(f"controller must be 'krc2' or 'krc4', got {kind!r}")
         self.kind = kind
+        self.profile = profile_of(kind, profile)
+        self.apo_dis_ptp = float(min(self.profile.apo_dis_ptp))
 
     def plan(self, motions, start_deg=None, sample=True):
         """Plan ``motions`` from ``start_deg`` (default: the first motion's target, the BCO run).
@@ -693,7 +791,7 @@ class Controller:
                 j += 1
             run = motions[i:j + 1]
             while len(run) > 1:
-                sampler, times, dev = _chain(q, run, vmax, amax)
+                sampler, times, dev = _chain(q, run, vmax, amax, self.apo_dis_ptp)
                 far = np.flatnonzero(sampler.reach > sampler.dist * (1 + 1e-9))
                 if not len(far):
                     break
@@ -708,7 +806,7 @@ class Controller:
                 v_in, v_out = sampler.v_first, sampler.v_last
             if tail is not None:
                 # a motion approximated into this PTP: the PTP starts while it brakes
-                d = m.apo.cptp_pct / 100.0 * APO_DIS_PTP_DEG
+                d = m.apo.cptp_pct / 100.0 * self.apo_dis_ptp
                 ov = min(tail, ramp_in, _ramp_time_for(d, ramp_in, v_in))
                 t = self._overlap_into(blocks, t, ov, sampler, m)
                 starts[i] = t
@@ -726,7 +824,7 @@ class Controller:
             q = run[-1].axes_deg.copy()
             tail = None
             if run[-1].approx and j + 1 < n and isinstance(motions[j + 1], (Lin, Ptp)):
-                d = run[-1].apo.cptp_pct / 100.0 * APO_DIS_PTP_DEG
+                d = run[-1].apo.cptp_pct / 100.0 * self.apo_dis_ptp
                 tail = min(ramp_out, _ramp_time_for(d, ramp_out, v_out))
             i = j + 1
         if not sample:
@@ -769,10 +867,23 @@ class Controller:
             f = min(1.0, 1.0 / (2 * math.sin(theta / 2))) if theta > 1e-9 else 1.0
             scale[k][1] = f
             scale[k + 1][0] = f
+        # C_DIS: the rounding starts $APO.CDIS before the corner and ends as far after it, at most
+        # half of the shorter segment: the braking of the first and the acceleration of the second are
+        # spread over that distance (never steeper than $ACC.CP allows)
+        for k in range(len(pieces) - 1):
+            a, b = pieces[k], pieces[k + 1]
+            if a.m.approx != "C_DIS" or a.length <= 1e-9 or b.length <= 1e-9:
+                continue
+            d = min(a.m.apo.cdis_mm, a.length / 2.0, b.length / 2.0)
+            for piece, side, idx in ((a, 1, k), (b, 0, k + 1)):
+                prog, acc = piece.prog_acc()
+                if math.isfinite(prog) and math.isfinite(acc) and acc > 0 and d > 0:
+                    f = prog ** 2 * piece.length / (2.0 * d * acc)      # the ramp then spans d mm
+                    scale[idx][side] = min(scale[idx][side], f)
         offs = [0.0]
         for k, p in enumerate(pieces):
             p.time_law(*scale[k])
-            note = p.refuse_or_note()
+            note = p.refuse_or_note(self.profile.cp_vel_type)
             if note:
                 warnings.append(f"{p.m.where}: {note}" if p.m.where is not None else note)
             if k > 0:
@@ -845,6 +956,8 @@ class Controller:
                     vel[a:b] += va
         last = next((m for m in reversed(motions) if not isinstance(m, Wait)), None)
         after = t >= t_end - 1e-12
+        vel[after] = 0.0
+        _check_axis_speeds(t, vel, starts, motions)
         if last is not None:
             axes[after] = last.axes_deg
         vel[after] = 0.0
@@ -874,17 +987,44 @@ class Controller:
             T = Tf
         for key in framed:
             rows = np.isin(ref, [k for k, v in keys.items() if v == key])
-            T[rows] = np.linalg.inv(_frame(key[1])) @ Tf[rows] @ _frame(key[0])
+            T[rows] = kuka.flange_to_tcp(Tf[rows], tool=key[0], base=key[1])
             pose = None
         if pose is None:
             pose = kuka.matrix_to_pose(T)
         return Samples(t, axes, vel, flange, pose, index, line, starts, targets, warnings, float(t_end))
 
 
+AXIS_SPEED_TOL = 1e-6
+"""The part of an axis's Table 4.1 speed by which a planned sample may exceed it (rounding only)."""
+
+
+def _check_axis_speeds(t, vel, starts, motions):
+    """Refuse a plan whose commanded axis speed exceeds Table 4.1 in any sample: no log shows one.
+
+    The error names the motion (its FILE:LINE), the axis, its speed and limit and the time."""
+    ratio = np.abs(vel) / np.asarray(kuka.VMAX, float)
+    worst = ratio.max(axis=1) if len(ratio) else ratio
+    over = np.flatnonzero(worst > 1.0 + AXIS_SPEED_TOL)
+    if not len(over):
+        return
+    r = int(over[0])
+    j = int(np.argmax(ratio[r]))
+    k = int(np.clip(np.searchsorted(starts, t[r], side="right") - 1, 0, len(motions) - 1))
+    m = motions[k]
+    while isinstance(m, Wait) and k > 0:
+        k -= 1
+        m = motions[k]
+    kind = "PTP" if isinstance(m, Ptp) else getattr(m, "kind", "motion")
+    raise MotionError(f"{kind} would drive A{j + 1} at {abs(vel[r, j]):.0f} deg/s at t = {t[r]:.3f} s, beyond its "
+                      f"{kuka.VMAX[j]:g} deg/s (where the motions are approximated into each other or between "
+                      "the checked path points): lower the speed, remove the approximation or choose another path",
+                      getattr(m, "where", None))
+
+
 def _cp_sampler(pieces, offs, q_start):
     """Axes of a run of CP pieces overlapping at their corners: displacements added, rotations composed."""
     W0 = pieces[0].tcp_frames([0.0])[0]
-    inv_tool = pieces[0].inv_tool
+    tool = pieces[0].tool_frame
     ends = [(p.tcp_frames([0.0])[0], p.tcp_frames([1.0])[0]) for p in pieces]
     start = np.asarray(q_start, float)
     final = pieces[-1].m.axes_deg.copy()
@@ -909,7 +1049,7 @@ def _cp_sampler(pieces, offs, q_start):
             R = R @ (A[:3, :3].T @ F[:, :3, :3])
         W = np.zeros((N, 4, 4))
         W[:, :3, :3], W[:, :3, 3], W[:, 3, 3] = R, P, 1.0
-        path = trajectory.path_axes(W @ inv_tool, start, wrist_tol_deg=0.0, elbow_tol_deg=0.0,
+        path = trajectory.path_axes(kuka.tcp_to_flange(W, tool=tool), start, wrist_tol_deg=0.0, elbow_tol_deg=0.0,
                                     shoulder_tol_mm=0.0, jump_deg=360.0, check_start=False)
         axes = path.axes
         axes[tr >= total - 1e-12] = final
@@ -919,6 +1059,6 @@ def _cp_sampler(pieces, offs, q_start):
     return sample
 
 
-def plan(motions, start_deg=None, controller="krc2"):
-    """Plan ``motions`` with :class:`Controller` (``controller``): the :class:`Samples`."""
-    return Controller(controller).plan(motions, start_deg)
+def plan(motions, start_deg=None, controller="krc2", profile=None):
+    """Plan ``motions`` with :class:`Controller` (``controller``, ``profile``): the :class:`Samples`."""
+    return Controller(controller, profile).plan(motions, start_deg)

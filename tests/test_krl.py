@@ -12,8 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kr5lib import kuka
-from kr5lib.krl import emit, inputfmt
+from kr5lib import kuka, motion, trajectory
+from kr5lib.krl import emit, inputfmt, replay, verify
+from kr5lib.krl.backup import read_backup
 from kr5lib.krl import program as pm
 from kr5lib.krl.__main__ import main
 from kr5lib.krl.parse import parse_module
@@ -82,7 +83,7 @@ def test_an_error_in_a_cr_or_crlf_file_names_its_own_line(newline, tmp_path):
     with pytest.raises(ProgramError) as exc:
         inputfmt.read_input(f)
     assert str(exc.value).startswith(f"{f}:3: A3 = 170 deg")
-    f.write_bytes(newline.join(["HOME AXIS 0 -90 90 0 0 0", "WAIT SEC 1", "WAIT SEC \xff"]).encode("latin-1"))
+    f.write_bytes(newline.join(["HOME AXIS 0 -90 90 0 0 0", "WAIT SEC 1", "WAIT SEC \x81"]).encode("latin-1"))
     with pytest.raises(ProgramError, match=r":3: not a text file"):
         inputfmt.read_input(f)
 
@@ -136,7 +137,8 @@ def test_golden_files(folder, input_name, name, form, controller, tmp_path, caps
         (GOLDEN / folder).mkdir(parents=True, exist_ok=True)
         for fname, data in got.items():
             (GOLDEN / folder / fname).write_bytes(data)
-    assert sorted(got) == [f"{name}.dat", f"{name}.src"]
+    # a program that selects a tool or base comes with the $config.dat lines it was checked with
+    assert sorted(got) == [f"{name}.dat", f"{name}.src"] + ([f"{name}_config.dat"] if "all_commands" in folder else [])
     for fname, data in got.items():
         want = (GOLDEN / folder / fname).read_bytes()
         if data != want:
@@ -262,6 +264,13 @@ def _all_commands(controller):
     return emit.emit(inputfmt.read_input(DATA / "all_commands.txt", name="ALL_COMMANDS"), controller)
 
 
+def _config(program):
+    """The tool and base tables of the NAME_config.dat generate writes beside the program."""
+    from kr5lib.krl.backup import read_config_lines
+    text = emit.config_snippet(program)
+    return None if text is None else read_config_lines(text, "NAME_config.dat")
+
+
 @pytest.mark.parametrize("controller", ["krc2", "krc4"])
 def test_every_data_list_holds_every_field_its_controller_writes(controller):
     _, dat = _all_commands(controller)
@@ -280,7 +289,8 @@ def test_every_data_list_holds_every_field_its_controller_writes(controller):
 def test_every_motion_selects_its_data_and_the_fdat_the_tool_in_use(controller):
     src, dat = _all_commands(controller)
     lines = [ln.strip() for ln in src.split("\r\n")]
-    tool_line = lines.index("TOOL_DATA[1]={X 100.0,Y 0.0,Z 0.0,A 0.0,B 0.0,C 0.0}")
+    tool_line = next(i for i, ln in enumerate(lines) if ln.startswith("; TOOL 1: the motions below select TOOL_DATA[1]"))
+    assert "TOOL_DATA[1]={X 100.0,Y 0.0,Z 0.0,A 0.0,B 0.0,C 0.0}" in lines[tool_line]     # told, not assigned
     fdats = dict(re.findall(r"DECL FDAT (\w+)=\{TOOL_NO (\d+),", dat))
     bas = [i for i, ln in enumerate(lines) if ln.startswith("BAS(#")]
     assert len(bas) == 10                     # HOME, 3 PTP, 2 LIN, CIRC, 2 cycloids, GO HOME
@@ -368,7 +378,9 @@ def test_an_approximated_lin_is_written_as_each_controller_writes_it():
 
 def test_both_controllers_programs_replay_to_the_same_motion():
     from kr5lib.krl import replay
-    logs = [replay.replay_text(*_all_commands(c), "ALL_COMMANDS.src", "ALL_COMMANDS.dat") for c in ("krc2", "krc4")]
+    cfg = _config(inputfmt.read_input(DATA / "all_commands.txt", name="ALL_COMMANDS"))
+    logs = [replay.replay_text(*_all_commands(c), "ALL_COMMANDS.src", "ALL_COMMANDS.dat", config=cfg,
+                               profile=motion.PROFILES["krc2"]) for c in ("krc2", "krc4")]
     assert logs[0].t.shape == logs[1].t.shape
     assert np.abs(logs[0].axes - logs[1].axes).max() == 0 and np.abs(logs[0].pose - logs[1].pose).max() == 0
     assert logs[0].rsi.sum() == logs[1].rsi.sum() > 0
@@ -380,7 +392,7 @@ def test_a_tool_frame_moves_the_logged_tcp_by_the_tool(tmp_path):
     logs = {}
     for label, tool in (("none", ""), ("tool", "TOOL FRAME 0 0 100 0 0 0\n")):
         p = inputfmt.parse_input(base + tool + "TRAP AXIS 10 -80 100 0 30 0 50\n", name="TL")
-        logs[label] = replay.replay_text(*emit.emit(p, "krc4"), "TL.src", "TL.dat")
+        logs[label] = replay.replay_text(*emit.emit(p, "krc4"), "TL.src", "TL.dat", config=_config(p))
     a, b = logs["none"], logs["tool"]
     assert np.allclose(a.axes[-1], b.axes[-1])
     d = np.linalg.norm(a.pose[-1, :3] - b.pose[-1, :3])
@@ -612,9 +624,9 @@ def test_replay_on_the_command_line_takes_the_controller(controller, tmp_path, c
     seen = []
     real = rp.replay
 
-    def spy(path, start_axes=None, controller="krc2"):
+    def spy(path, start_axes=None, controller="krc2", profile=None):
         seen.append(controller)
-        return real(path, start_axes, controller)
+        return real(path, start_axes, controller, profile)
 
     monkeypatch.setattr(rp, "replay", spy)
     assert main(["replay", str(src), "-o", str(log_csv), "--controller", controller]) == 0
@@ -637,7 +649,7 @@ def test_replay_help_names_the_19_columns_of_the_log(capsys):
                                          + [f"A{i}_meas" for i in range(1, 7)])
 
 
-def test_a_lin_target_read_back_from_the_dat_reaches_the_taught_axes(monkeypatch):
+def test_a_pose_target_read_back_from_the_dat_reaches_the_taught_axes(monkeypatch):
     """A4 = A6 = 0 taught; the .dat's 6 decimals put them 1e-7 below 0, which kuka's arithmetic
     tolerance reads as T bits 3 and 5 set: the replay still ends on the taught axes, because it
     asks kuka with the read-back tolerance, and only then."""
@@ -646,7 +658,7 @@ def test_a_lin_target_read_back_from_the_dat_reaches_the_taught_axes(monkeypatch
     S, T = kuka.status_turn(q)
     with pytest.raises(kuka.KinematicsError):
         kuka.inverse(kuka.forward(q).round(6), S, T, near=q)
-    src, dat = emit.emit(Program("RB").home(kuka.HOME).lin(kuka.forward(q), S, T, 0.2).go_home())
+    src, dat = emit.emit(Program("RB").home(kuka.HOME).ptp_pose(kuka.forward(q), S, T, 50).go_home())
     log = rp.replay_text(src, dat, "RB.src", "RB.dat")
     reached = log.targets[1][1]
     np.testing.assert_allclose(reached, q, atol=1e-4)
@@ -654,3 +666,262 @@ def test_a_lin_target_read_back_from_the_dat_reaches_the_taught_axes(monkeypatch
     monkeypatch.setattr(kuka, "DAT_TOL_DEG", 1e-12)
     with pytest.raises(ProgramError, match=r"RB\.src:\d+: .*no solution with S 2, T 2"):
         rp.replay_text(src, dat, "RB.src", "RB.dat")
+
+
+# --- the robot's data stays the robot's ----------------------------------------------------------
+
+_OVERWRITES = re.compile(r"^\s*(TOOL_DATA|BASE_DATA|LOAD_DATA)\[\d+\]\s*=|\$H_POS\s*=|^DECL E6AXIS XHOME=", re.M)
+
+
+@pytest.mark.parametrize("controller", ["krc2", "krc4"])
+def test_a_program_with_tool_and_base_selects_their_numbers_and_writes_none_of_the_robots_data(controller, tmp_path):
+    text = ("HOME AXIS 0 -90 90 0 0 0\nTOOL 2\nTOOL FRAME 100 0 0 0 0 0\nBASE 3\nBASE FRAME 500 0 0 0 0 0\n"
+            "TRAP AXIS 20 -80 100 0 30 0 50\nGO HOME\n")
+    (tmp_path / "in.txt").write_text(text)
+    assert main(["generate", str(tmp_path / "in.txt"), "-o", str(tmp_path), "--name", "TB", "--controller", controller]) == 0
+    src, dat = (tmp_path / "TB.src").read_text(), (tmp_path / "TB.dat").read_text()
+    assert not _OVERWRITES.search(src) and not _OVERWRITES.search(dat)
+    assert "PTP XHOME" in src                                  # the global HOME of $config.dat
+    assert re.search(r"DECL FDAT FP1=\{TOOL_NO 2,BASE_NO 3,", dat) and "Tool[2] Base[3]" in src
+    cfg = (tmp_path / "TB_config.dat").read_text()
+    assert "TOOL_DATA[2]={X 100.0,Y 0.0,Z 0.0,A 0.0,B 0.0,C 0.0}" in cfg and "BASE_DATA[3]={X 500.0" in cfg
+    # the replay reads the frames from TB_config.dat; without it, it cannot know tool 2
+    log = replay.replay(tmp_path / "TB.src", controller=controller)
+    moving = log.line > 0
+    assert np.allclose(log.pose[moving], kuka.forward(log.axes[moving], tool=[100, 0, 0, 0, 0, 0],
+                                                      base=[500, 0, 0, 0, 0, 0]), atol=1e-6)
+    (tmp_path / "TB_config.dat").unlink()
+    dat_lines = [ln for ln in dat.splitlines() if not ln.startswith(emit.CHECKED_WITH)]
+    assert len(dat_lines) == len(dat.splitlines()) - 2          # TOOL_DATA[2] and BASE_DATA[3] recorded
+    replay.replay(tmp_path / "TB.src", controller=controller)   # from the .dat's record alone
+    (tmp_path / "TB.dat").write_text("\n".join(dat_lines))
+    with pytest.raises(ProgramError, match=r"TB\.src:\d+: FDAT_ACT\.TOOL_NO 2 selects TOOL_DATA\[2\], which this replay"):
+        replay.replay(tmp_path / "TB.src", controller=controller)
+
+
+def test_write_frames_assigns_tool_base_and_load_and_replays_alike(tmp_path):
+    (tmp_path / "in.txt").write_text("HOME AXIS 0 -90 90 0 30 0\nTOOL FRAME 0 0 100 0 0 0\nBASE FRAME 0 0 10 0 0 0\n"
+                                     "TRAP AXIS 20 -80 100 0 30 0 50\n")
+    out = tmp_path / "w"
+    assert main(["generate", str(tmp_path / "in.txt"), "-o", str(out), "--name", "WF", "--write-frames"]) == 0
+    src = (out / "WF.src").read_text()
+    lines = [ln.strip() for ln in src.splitlines()]
+    assert "TOOL_DATA[1]={X 0.0,Y 0.0,Z 100.0,A 0.0,B 0.0,C 0.0}" in lines and "$TOOL=TOOL_DATA[1]" in lines
+    assert "LOAD_DATA[1]=" + emit.DEFAULT_LOAD in lines and "BASE_DATA[1]={X 0.0,Y 0.0,Z 10.0,A 0.0,B 0.0,C 0.0}" in lines
+    assert not re.search(r"\$H_POS\s*=", src)
+    with_cfg = replay.replay(out / "WF.src")
+    (out / "WF_config.dat").unlink()
+    alone = replay.replay(out / "WF.src")                      # the program itself says the frames
+    assert np.array_equal(with_cfg.pose, alone.pose)
+
+
+def test_a_tool_number_without_its_frame_is_refused_unless_the_backup_gives_it(tmp_path):
+    text = "HOME AXIS 0 -90 90 0 0 0\nTOOL 3\nTRAP AXIS 20 -80 100 0 30 0 50\n"
+    (tmp_path / "in.txt").write_text(text)
+    with pytest.raises(ProgramError, match=r"in\.txt:2: TOOL 3: the frame of TOOL_DATA\[3\] is unknown"):
+        inputfmt.read_input(tmp_path / "in.txt")
+    bk = tmp_path / "backup"
+    (bk / "R1" / "System").mkdir(parents=True)
+    (bk / "R1" / "System" / "$config.dat").write_text("TOOL_DATA[3]={X 0.0,Y 0.0,Z 50.0,A 0.0,B 0.0,C 0.0}\n")
+    assert main(["generate", str(tmp_path / "in.txt"), "-o", str(tmp_path / "o"), "--backup", str(bk)]) == 0
+    log = replay.replay(tmp_path / "o" / "KUKASRC.src", profile=read_backup(bk))
+    assert np.allclose(log.pose[-1], kuka.forward([20, -80, 100, 0, 30, 0], tool=[0, 0, 50, 0, 0, 0]), atol=1e-6)
+    for bad, msg in (("TOOL 17", r"TOOL 17.0: the number must be a whole number 0..16"),
+                     ("BASE 2.5", r"BASE 2.5: the number must be a whole number 0..32")):
+        (tmp_path / "bad.txt").write_text(f"HOME AXIS 0 -90 90 0 0 0\n{bad}\n")
+        with pytest.raises(ProgramError, match=r"bad\.txt:2: " + msg):
+            inputfmt.read_input(tmp_path / "bad.txt")
+
+
+# --- the controller profile ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("controller", ["krc2", "krc4"])
+def test_a_ptp_runs_at_the_acceleration_of_def_acc_ptp(controller):
+    """PDAT ACC 100 % is $ACC_AXIS = DEF_ACC_PTP = 50 % on both controllers (bas.src's ACC_PTP)."""
+    a, b = [0, -90, 90, 0, 30, 0], [90, -90, 90, 0, 30, 0]
+    src, dat = emit.emit(Program("ACC").home(a).ptp(b, 100), controller)
+    log = replay.replay_text(src, dat, "ACC.src", "ACC.dat", controller=controller)
+    want = motion.Controller(controller).plan([motion.Ptp(a), motion.Ptp(b, 100, 50)]).duration
+    full = motion.Controller(controller).plan([motion.Ptp(a), motion.Ptp(b, 100, 100)]).duration
+    assert log.duration == pytest.approx(want, abs=1e-9) and log.duration > full * 1.1
+    if controller == "krc2":
+        assert log.duration == pytest.approx(trajectory.ptp_timing(a, b, 100, 50).duration, abs=1e-9)
+
+
+@pytest.mark.parametrize("controller,seconds", [("krc2", 2 * (60 / 100) ** 0.5), ("krc4", 60 / 100 + 100 / 250)])
+def test_an_orientation_turn_is_timed_by_the_profiles_def_vel_and_acc_ori(controller, seconds):
+    """60 deg over 1 mm: KSS 5 (200 deg/s, 100 deg/s^2) never reaches its speed, 1.549 s; KSS 8
+    (100 deg/s, 250 deg/s^2) 0.6 s cruise and 0.4 s of ramps."""
+    q = np.array([0, -60, 90, 0, 60, 0.0])
+    P = kuka.forward(q)
+    end = P + [1, 0, 0, 60, 0, 0]
+    S, T = kuka.status_turn(q)
+    p = Program("ORI").home(q).lin(end, S, T, 0.2)
+    s = p.plan(controller=controller)
+    assert s.duration == pytest.approx(seconds, abs=2 * motion.IPO_CYCLE_S)
+
+
+def _backup(folder, acc=25, cp_vel="#VAR_ALL", ori=150.0):
+    (folder / "R1" / "System").mkdir(parents=True, exist_ok=True)
+    (folder / "R1" / "Mada").mkdir(parents=True, exist_ok=True)
+    (folder / "STEU" / "Mada").mkdir(parents=True, exist_ok=True)
+    (folder / "R1" / "System" / "$config.dat").write_text(
+        f"DEFDAT $CONFIG\nINT DEF_ACC_PTP={acc} ; PTP acceleration\nREAL DEF_VEL_ORI1={ori}\nREAL DEF_ACC_ORI1=80.0\n"
+        "REAL DEF_ACC_CP=2.0\nE6AXIS XHOME={A1 0.0,A2 -90.0,A3 90.0,A4 0.0,A5 30.0,A6 0.0,E1 0.0}\nENDDAT\n")
+    (folder / "R1" / "Mada" / "$machine.dat").write_text("".join(f"$APO_DIS_PTP[{i}]=45.0\n" for i in range(1, 7)))
+    (folder / "STEU" / "Mada" / "$custom.dat").write_text(f"DECL CP_VEL_TYPE $CP_VEL_TYPE={cp_vel}\n")
+    return folder
+
+
+def test_a_backup_gives_the_profile_that_generate_and_replay_use_and_the_log_names_it(tmp_path):
+    bk = _backup(tmp_path / "bk")
+    prof = read_backup(bk)
+    assert (prof.def_acc_ptp, prof.vel_ori, prof.acc_ori, prof.acc_cp, prof.cp_vel_type) == (25.0, 150.0, 80.0, 2.0,
+                                                                                             "#VAR_ALL")
+    assert prof.apo_dis_ptp == (45.0,) * 6 and prof.xhome == (0.0, -90.0, 90.0, 0.0, 30.0, 0.0)
+    assert prof.vel_cp == motion.PROFILES["krc2"].vel_cp        # not in the backup: the default
+    (tmp_path / "in.txt").write_text("HOME AXIS 0 -90 90 0 30 0\nTRAP AXIS 90 -90 90 0 30 0 100\n")
+    out = tmp_path / "o"
+    assert main(["generate", str(tmp_path / "in.txt"), "-o", str(out), "--backup", str(bk)]) == 0
+    assert "PTP XHOME" in (out / "KUKASRC.src").read_text()      # the backup's XHOME is this HOME
+    assert main(["replay", str(out / "KUKASRC.src"), "-o", str(tmp_path / "log.csv"), "--backup", str(bk)]) == 0
+    text = (tmp_path / "log.csv").read_text()
+    assert text.splitlines()[0] == f"# controller profile: {prof.source}" and str(bk) in text.splitlines()[0]
+    t, _, _ = verify.read_log_csv(text)
+    want = trajectory.ptp_timing([0, -90, 90, 0, 30, 0], [90, -90, 90, 0, 30, 0], 100, 25).duration
+    assert t[-1] == pytest.approx(want, abs=motion.IPO_CYCLE_S)
+
+
+def test_a_value_a_backup_cannot_hold_is_refused_with_its_file_and_line(tmp_path, capsys):
+    bk = _backup(tmp_path / "bk")
+    cfg = bk / "R1" / "System" / "$config.dat"
+    cfg.write_text(cfg.read_text().replace("REAL DEF_VEL_ORI1=150.0", "REAL DEF_VEL_ORI1=fast"))
+    (tmp_path / "in.txt").write_text("HOME AXIS 0 -90 90 0 30 0\n")
+    assert main(["generate", str(tmp_path / "in.txt"), "-o", str(tmp_path / "o"), "--backup", str(bk)]) == 1
+    assert capsys.readouterr().err.strip() == f"{cfg}:3: DEF_VEL_ORI1 = 'fast' is not a number"
+    assert not (tmp_path / "o").exists()
+
+
+# --- bad input ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("line,msg", [
+    ("$VEL.CP=0.0", r"\$VEL\.CP = 0 is outside 0 \(excluded\) \.\. 2 m/s"),
+    ("$ACC.CP=0.0", r"\$ACC\.CP = 0 is outside 0 \(excluded\)"),
+    ("$VEL.ORI1=0.0", r"\$VEL\.ORI1 = 0 is outside 0 \(excluded\)"),
+    ('$VEL.CP="fast"', r"\$VEL\.CP needs a number \(m/s\), got 'fast'"),
+    ("$VEL.CP=-1.0", r"\$VEL\.CP = -1 is outside"),
+    ("$APO.CPTP=150", r"\$APO\.CPTP = 150 is outside 1 \.\. 100"),
+    ("$APO.CDIS=-5", r"\$APO\.CDIS = -5 is outside"),
+])
+def test_every_bad_motion_value_in_a_replayed_program_names_its_line_and_writes_nothing(line, msg, tmp_path, capsys):
+    src, dat = emit.emit(Program("BAD").home([0, -90, 90, 0, 30, 0]).ptp([20, -90, 90, 0, 30, 0], 50))
+    lines = src.split("\r\n")
+    at = lines.index(";ENDFOLD (INI)") + 1
+    lines.insert(at, line)
+    (tmp_path / "BAD.src").write_text("\r\n".join(lines))
+    (tmp_path / "BAD.dat").write_text(dat)
+    log = tmp_path / "log.csv"
+    assert main(["replay", str(tmp_path / "BAD.src"), "-o", str(log)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert re.match(rf"BAD\.src:{at + 1}: {msg}", err), err
+    assert "Traceback" not in err and not log.exists()
+
+
+def test_an_empty_field_is_refused_with_its_line(tmp_path):
+    f = tmp_path / "in.txt"
+    for text, line in (("HOME AXIS 0,-90,,90,0,30,0\n", 1), ("HOME AXIS 0 -90 90 0 30 0\nTRAP AXIS 0,-90,90,0,30,0,\n", 2)):
+        f.write_text(text)
+        with pytest.raises(ProgramError, match=rf"in\.txt:{line}: an empty field"):
+            inputfmt.read_input(f)
+
+
+@pytest.mark.parametrize("form", ["loop", "points"])
+def test_the_seed_cycloid_reaches_its_target_at_its_time(form, tmp_path):
+    """CYCLOID AXIS ... 3.0 100 of the seed: the target at 3.0 s after the cycloid starts (within a
+    cycle), not 0.15 s early as when the last steps that round to 0 % were left out."""
+    p = inputfmt.read_input(DATA / "seed_Input.txt", cycloid_form=form)
+    src, dat = emit.emit(p)
+    log = replay.replay_text(src, dat, "KUKASRC.src", "KUKASRC.dat")
+    t0 = next(t for t, q, *_ in log.targets if q[2] == 60.0)
+    assert log.targets[-1][0] - t0 == pytest.approx(3.0, abs=motion.IPO_CYCLE_S)
+    assert log.axes[-1][2] == 120.0
+
+
+# --- blends and the advance run ------------------------------------------------------------------
+
+def test_a_ptp_approximated_into_a_lin_is_written_c_ptp_c_dis_and_replays():
+    q = np.array([0, -90, 90, 0, 30, 0.0])
+    q1 = np.array([10, -80, 95, 0, 30, 0.0])
+    S, T = kuka.status_turn(q1)
+    p = Program("PL").home(q).ptp(q1, 50, approx=True).lin(kuka.forward(q1) + [0, 100, 0, 0, 0, 0], S, T, 0.2)
+    src, dat = emit.emit(p)
+    assert "  PTP XP1 C_PTP C_DIS" in src.split("\r\n")
+    log = replay.replay_text(src, dat, "PL.src", "PL.dat")
+    assert log.targets[0][2] is False or log.targets[1][4] > 0      # P1 is passed, not stopped at
+
+
+def test_reading_pos_act_stops_the_advance_run_and_the_blend():
+    def run(between):
+        body = ("PTP {A1 0, A2 -90, A3 90, A4 0, A5 30, A6 0}\n$APO.CPTP = 100\n"
+                "PTP {A1 40, A2 -90, A3 90, A4 0, A5 30, A6 0} C_PTP\n" + between +
+                "PTP {A1 40, A2 -50, A3 90, A4 0, A5 30, A6 0}\n")
+        src = "DEF T( )\nDECL E6POS P\nBAS(#INITMOV, 0)\n" + body + "END\n"
+        return replay.replay_text(src, None, "T.src")
+    blended, stopped = run(""), run("P = $POS_ACT\n")
+    miss = lambda log: np.abs(log.axes - [40, -90, 90, 0, 30, 0]).max(axis=1).min()
+    assert miss(blended) > 1.0 and miss(stopped) < 0.01         # on the point, up to the 12 ms grid
+    assert blended.targets[1][2] is False and stopped.targets[1][2] is True     # the exact stop
+    assert stopped.duration > blended.duration
+    assert run("WAIT SEC 0\n").targets[1][2] is True
+
+
+def test_a_lin_ignores_the_s_and_t_of_its_target():
+    """A LIN keeps the status of its start: a target written with the other wrist's S (bit 2) ends
+    on the same axes as the one written with the start's S, in generate and in replay."""
+    q = np.array([0, -80, 90, 20, 40, 10.0])
+    end = np.array([0, -70, 85, 20, 40, 10.0])
+    S, T = kuka.status_turn(end)
+    other = int(S) ^ 4
+    ends = []
+    for s_ in (int(S), other):
+        p = Program("ST").home(q).lin(kuka.forward(end), s_, int(T), 0.2)
+        r = p.resolve()
+        src, dat = emit.emit(p)
+        log = replay.replay_text(src, dat, "ST.src", "ST.dat")
+        ends += [np.array(r[-1].axes_deg), log.axes[-1]]
+    for e in ends:
+        np.testing.assert_allclose(e, end, atol=1e-6)
+
+
+@pytest.mark.parametrize("seg,cdis,starts", [(200, 100, 100), (200, 300, 100), (300, 150, 150), (300, 300, 150),
+                                             (300, 50, 50)])
+def test_c_dis_starts_its_rounding_at_the_distance_at_most_half_the_shorter_segment(seg, cdis, starts):
+    """C_DIS 300 on a 200 mm segment rounds from 100 mm before the corner, as KUKA limits it."""
+    q = np.array([0, -60, 80, 0, 70, 0.0])
+    P = kuka.forward(q)
+    S, T = kuka.status_turn(q)
+    A, B = P + [-seg, 0, 0, 0, 0, 0], P + [-seg, seg, 0, 0, 0, 0]
+    s = Program("C").home(q).approximation(cdis_mm=cdis).lin(A, S, T, 0.5, approx=True).lin(B, S, T, 0.5).plan()
+    k = np.flatnonzero(np.abs(s.pose[:, 1] - P[1]) > 1e-3)[0]       # the first sample off the first line
+    assert s.pose[k, 0] - A[0] == pytest.approx(starts, rel=0.08)
+
+
+def test_a_larger_cptp_rounds_a_ptp_corner_more():
+    qa, qb, qc = np.array([-100, -90, 90, 0, 30, 0.0]), np.array([100, -90, 90, 0, 30, 0.0]), np.array([100, 10, 90, 0, 30, 0.0])
+    miss = []
+    for cptp in (30, 50, 100):
+        s = Program("B").home(qa).approximation(cptp_pct=cptp).ptp(qb, 100, approx=True).ptp(qc, 100).plan()
+        miss.append(np.abs(s.axes - qb).max(axis=1).min())
+    assert miss[0] < miss[1] < miss[2], miss
+
+
+@pytest.mark.parametrize("lines,line,msg", [
+    (["RSI ON"], 2, "RSI ON before RSI SETUP"),
+    (["RSI SETUP 192.168.1.60 6000", "RSI ON", "RSI ON"], 4, r"RSI ON twice: the monitor is on since .*in\.txt:3"),
+    (["RSI SETUP 192.168.1.60 6000", "RSI OFF"], 3, "RSI OFF without RSI ON"),
+])
+def test_rsi_out_of_sequence_is_refused_with_its_line(lines, line, msg, tmp_path):
+    f = tmp_path / "in.txt"
+    f.write_text("\n".join(["HOME AXIS 0 -90 90 0 30 0"] + lines) + "\n")
+    with pytest.raises(ProgramError, match=rf"in\.txt:{line}: {msg}"):
+        inputfmt.read_input(f)
