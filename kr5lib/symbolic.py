@@ -20,7 +20,7 @@ import sympy as sp
 from .dh import KR5_ARC, DHChain
 
 __all__ = ["dh_matrix", "chain_matrix", "joint_symbols", "kr5_arc", "planar_2r", "wrist_rotation", "numeric",
-           "planar_2r_dynamics", "Dynamics2R"]
+           "planar_2r_dynamics", "Dynamics2R", "christoffel_matrix", "kr5_arc_jacobian_determinant"]
 
 
 def dh_matrix(theta, b, a, alpha):
@@ -143,6 +143,49 @@ def planar_2r_dynamics():
     c = (tau - M * sp.Matrix(qdd) - g).applyfunc(sp.simplify)
     return Dynamics2R(tau=tau, M=M, c=c, g=g, L=L, q=q, qd=qd, qdd=qdd,
                       l1=l1, r1=r1, r2=r2, m1=m1, m2=m2, I1=I1, I2=I2, grav=grav)
+
+
+def christoffel_matrix(M, q, qd):
+    """The Coriolis matrix C(q, qd) of a mass matrix M(q) by the Christoffel symbols of the first kind.
+
+    c_ijk = (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) / 2 and C_ij = sum_k c_ijk qd_k, so that
+    C qd is the Coriolis and centrifugal torque and Mdot - 2 C is skew-symmetric (the property
+    that makes the Lyapunov argument of PD control work; Spong, Hutchinson and Vidyasagar 7.3).
+
+    >>> dyn = planar_2r_dynamics()
+    >>> C = christoffel_matrix(dyn.M, dyn.q, dyn.qd)
+    >>> sp.simplify(C * sp.Matrix(dyn.qd) - dyn.c) == sp.zeros(2, 1)
+    True
+    """
+    n = len(q)
+    C = sp.zeros(n, n)
+    for i in range(n):
+        for j in range(n):
+            C[i, j] = sum((sp.diff(M[i, j], q[k]) + sp.diff(M[i, k], q[j]) - sp.diff(M[j, k], q[i])) / 2 * qd[k]
+                          for k in range(n))
+    return C.applyfunc(sp.simplify)
+
+
+@lru_cache(maxsize=None)
+def kr5_arc_jacobian_determinant():
+    """det J of the KR 5 arc as (arm, wrist, symbols): det J = arm * wrist in m^3 per rad^3, DH angles.
+
+    For a wrist-partitioned arm, written at the wrist centre w, J is block-triangular: A1..A3
+    move w, A4..A6 do not, so det J = det(dw/d(theta1..3)) * det(z3, z4, z5) (moving the point
+    where the linear rows are taken does not change det J). ``arm`` is the first, ``wrist`` the
+    second factor. The arm factor is -a2 rho r_w cos(theta3 - phi'), the wrist factor -sin theta5.
+
+    >>> arm, wrist, theta = kr5_arc_jacobian_determinant()
+    >>> wrist
+    -sin(theta5)
+    """
+    theta = joint_symbols(6)
+    w = chain_matrix(KR5_ARC, theta, upto=4)[:3, 3]            # the wrist centre, origin of frame 4 (m)
+    arm = sp.factor(sp.trigsimp(sp.expand(w.jacobian(theta[:3]).det())))
+    R36 = chain_matrix(KR5_ARC, theta, start=3, upto=5)        # frames 4 and 5 seen from frame 3
+    R34 = chain_matrix(KR5_ARC, theta, start=3, upto=4)
+    Z = sp.Matrix.hstack(sp.Matrix([0, 0, 1]), R34[:3, 2], R36[:3, 2])
+    return arm, sp.simplify(Z.det()), theta
 
 
 def numeric(expr, symbols):

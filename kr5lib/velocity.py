@@ -43,7 +43,9 @@ from .fastmath import sincos
 
 __all__ = ["jacobian", "manipulability", "condition_number", "singular_values", "singular_directions",
            "singularity_measures", "shoulder_singular_a3", "SINGULAR_POSES", "joint_speeds",
-           "tcp_speed_limits", "LENGTH_MM"]
+           "tcp_speed_limits", "LENGTH_MM", "adjoint", "space_jacobian", "body_jacobian", "abc_rate_matrix",
+           "analytic_jacobian", "jacobian_determinant", "velocity_ellipsoid", "force_ellipsoid",
+           "static_torques", "zero_torque_wrench", "wrench_axis", "resolved_rate", "ResolvedRate", "RHO_MM"]
 
 _DEG = np.pi / 180.0
 # the lengths of the chain in mm
@@ -167,11 +169,13 @@ def _scaled(axes_deg, tool_mm, length_mm):
 
 
 def manipulability(axes_deg, tool_mm=None):
-    """Yoshikawa's manipulability sqrt(det(J J^T)) = |det J| of the 6x6 Jacobian, in mm^3 per rad^6.
+    """Yoshikawa's manipulability sqrt(det(J J^T)) = |det J| of the 6x6 Jacobian, in mm^3 per rad^3.
 
-    Zero at the singularities (values below 1e-6 mm^3, rounding noise against the 1e8 of a
-    typical pose, are reported as 0); it measures the volume of the twists that unit axis
-    speeds reach.
+    The three linear rows are in mm per rad and the three angular rows in rad per rad, so the
+    determinant is in mm^3 per rad^3 (a radian being a ratio, mm^3). Zero at the singularities
+    (values below 1e-6 mm^3, rounding noise against the 1e8 of a typical pose, are reported as
+    0); it is proportional to the volume of the twists that axis speeds of unit norm reach, and
+    equals :func:`jacobian_determinant`.
 
     >>> manipulability([0, -90, 90, 0, 0, 0])            # HOME: A5 = 0
     0.0
@@ -304,3 +308,320 @@ def tcp_speed_limits(axes_deg, direction, vmax_deg_s=kuka.VMAX, tool_mm=None):
     qd = np.abs(joint_speeds(axes_deg, twist, tool_mm))      # deg/s per mm/s
     with np.errstate(divide="ignore"):
         return np.where(qd < 1e-12, np.inf, np.asarray(vmax_deg_s, dtype=float) / np.where(qd < 1e-12, 1.0, qd))
+
+
+# ---------------------------------------------------------------------------------------------
+# Modern Robotics' space and body Jacobians (MR 3.3.2, 5.1.1, 5.1.2)
+
+def _skew(p):
+    p = np.asarray(p, dtype=float)
+    out = np.zeros(p.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -p[..., 2], p[..., 1], -p[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = p[..., 2], -p[..., 1], p[..., 0]
+    return out
+
+
+def adjoint(T):
+    """The adjoint [Ad_T] of a 4x4 transform (mm), MR eq. 3.83: ``(..., 4, 4)`` -> ``(..., 6, 6)``.
+
+    It maps a twist (w, v) written in frame b to the same twist written in frame a, for
+    T = T_ab: [[R, 0], [[p] R, R]] with [p] the skew matrix of the origin p (mm).
+
+    >>> T = np.eye(4); T[:3, 3] = [100.0, 0, 0]
+    >>> (adjoint(T) @ [0, 0, 1, 0, 0, 0]).round(3).tolist()   # a turn about z of b, 100 mm along x
+    [0.0, 0.0, 1.0, 0.0, -100.0, 0.0]
+    """
+    T = np.asarray(T, dtype=float)
+    R, p = T[..., :3, :3], T[..., :3, 3]
+    out = np.zeros(T.shape[:-2] + (6, 6))
+    out[..., :3, :3] = R
+    out[..., 3:, 3:] = R
+    out[..., 3:, :3] = _skew(p) @ R
+    return out
+
+
+def space_jacobian(axes_deg):
+    """Modern Robotics' space Jacobian J_s (MR 5.1.1) of the flange: ``(..., 6)`` deg -> ``(..., 6, 6)``.
+
+    Rows (wx, wy, wz, vx, vy, vz): the angular velocity first, then v_s, the velocity (mm/s per
+    rad/s) of the point of the flange's body that is at the BASE origin at this instant, not the
+    flange's origin. From the geometric Jacobian J = (v_p; w) at the flange origin p:
+    v_s = v_p - w x p = v_p + p x w, so J_s = [[0, I], [I, [p]]] J. Column i is the screw of axis
+    i, (z_i, -z_i x q_i) for a point q_i on it (MR eq. 5.11).
+
+    >>> Js = space_jacobian([0, -90, 90, 0, 0, 0])
+    >>> Js[:, 0].round(3).tolist()                  # A1 about -z through the origin: no v_s
+    [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]
+    """
+    J = np.asarray(jacobian(axes_deg))
+    p = kuka.forward_matrix(axes_deg)[..., :3, 3]
+    Js = np.empty_like(J)
+    Js[..., :3, :] = J[..., 3:, :]
+    Js[..., 3:, :] = J[..., :3, :] + _skew(p) @ J[..., 3:, :]
+    return Js
+
+
+def body_jacobian(axes_deg):
+    """Modern Robotics' body Jacobian J_b (MR 5.1.2) of the flange: J_b = [Ad_{T_sb^-1}] J_s.
+
+    Rows (wx, wy, wz, vx, vy, vz) in the FLANGE frame: the flange's angular velocity and the
+    velocity of its origin (mm/s per rad/s), both written in the flange's own axes; so J_b is
+    the geometric Jacobian with its two halves swapped and turned by R^T.
+
+    >>> Jb = body_jacobian([0, -90, 90, 0, 0, 0])
+    >>> (Jb[:, 4].round(3) + 0.0).tolist()                 # A5 at HOME: a turn about the flange's y, b6 = 115 mm
+    [0.0, 1.0, 0.0, 0.0, 0.0, -115.0]
+    """
+    T = kuka.forward_matrix(axes_deg)
+    return adjoint(np.linalg.inv(T)) @ space_jacobian(axes_deg)
+
+
+# ---------------------------------------------------------------------------------------------
+# The analytic Jacobian of the controller's X, Y, Z, A, B, C
+
+def abc_rate_matrix(abc_deg):
+    """E(A, B, C) with w = E (A', B', C'): the angular velocity (rad/s) of R = Rz(A) Ry(B) Rx(C).
+
+    Its columns are the axes the three turns are about: z, Rz(A) y and Rz(A) Ry(B) x; its
+    determinant is cos B, so the rates are lost at B = +-90 deg, the representation
+    singularity (the arm itself may be nowhere near a singularity there).
+
+    >>> (abc_rate_matrix([0, 0, 0]).round(3) + 0.0).tolist()
+    [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]
+    """
+    a, b, _ = np.moveaxis(np.radians(np.asarray(abc_deg, dtype=float)), -1, 0)
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    E = np.zeros(np.shape(a) + (3, 3))
+    E[..., 2, 0] = 1.0
+    E[..., 0, 1], E[..., 1, 1] = -sa, ca
+    E[..., 0, 2], E[..., 1, 2], E[..., 2, 2] = ca * cb, sa * cb, -sb
+    return E
+
+
+def analytic_jacobian(axes_deg, tool_mm=None):
+    """The analytic Jacobian: the rates of X, Y, Z (mm/rad) and A, B, C (rad/rad) of the flange (TCP).
+
+    J_a = blockdiag(I, E^-1) J with E of :func:`abc_rate_matrix` at the pose's A, B, C; the rows
+    are the derivatives of ``kuka.forward(axes)`` by the axes in radians. Raises
+    ``numpy.linalg.LinAlgError`` at B = +-90 deg, where E is singular.
+
+    >>> Ja = analytic_jacobian([0, -90, 80, 0, 30, 0])
+    >>> float(Ja[4, 4].round(3))      # B = 20 deg at this pose, and A5 turns it one for one
+    1.0
+    """
+    J = np.asarray(jacobian(axes_deg, tool_mm))
+    tool = None if tool_mm is None else np.r_[np.asarray(tool_mm, float)[:3], np.zeros(3)]
+    abc = kuka.forward(axes_deg, tool=tool)[..., 3:]
+    Ja = J.copy()
+    Ja[..., 3:, :] = np.linalg.solve(abc_rate_matrix(abc), J[..., 3:, :])
+    return Ja
+
+
+# ---------------------------------------------------------------------------------------------
+# |det J| in closed form, the ellipsoids, statics
+
+#: sqrt(a3^2 + b4^2) = 631.5 mm, the distance from the A3 axis to the wrist centre
+RHO_MM = float(np.hypot(_A3, _B4))
+
+
+def jacobian_determinant(axes_deg):
+    """|det J| in closed form (mm^3 per rad^3): a2 rho r_w |sin(A3 - phi)| |sin A5|.
+
+    a2 = 600 mm is the upper arm, rho = :data:`RHO_MM` the distance from the A3 axis to the
+    wrist centre, r_w the wrist centre's distance from the A1 axis. Each factor is one
+    singularity: the shoulder (r_w = 0), the elbow (A3 = phi) and the wrist (A5 = 0).
+    :func:`kr5lib.symbolic.kr5_arc_jacobian_determinant` derives it; it equals
+    :func:`manipulability`.
+
+    >>> round(float(jacobian_determinant([0, -90, 80, 0, 30, 0])) / 1e6, 3)
+    136.185
+    """
+    m = singularity_measures(axes_deg)
+    axes = np.asarray(axes_deg, dtype=float)
+    return _A2 * RHO_MM * m[..., 1] * np.abs(np.sin(np.radians(m[..., 2]))) * np.abs(np.sin(np.radians(axes[..., 4])))
+
+
+def _held_orientation_map(axes_deg, tool_mm):
+    """K = the first three columns of J^-1 (rad per mm): the axis speeds per TCP velocity with w = 0."""
+    return np.linalg.inv(np.asarray(jacobian(axes_deg, tool_mm)))[..., :, :3]
+
+
+def velocity_ellipsoid(axes_deg, tool_mm=None):
+    """The TCP velocities with the orientation held that axis speeds of norm 1 rad/s reach: ``(semi_axes_mm, directions)``.
+
+    A LIN holds the orientation, so its axis speeds are qd = K v with K the first three columns
+    of J^-1; |qd| <= 1 is the ellipsoid v^T K^T K v <= 1. Its semi-axes (mm/s per rad/s, largest
+    first) are 1 / sigma_i(K), and the columns of ``directions`` (3x3) their unit vectors in
+    $ROBROOT. A semi-axis falls to zero towards a singularity that takes that direction away
+    (``numpy.linalg.LinAlgError`` exactly on one).
+
+    >>> s, d = velocity_ellipsoid([0, -90, 80, 0, 30, 0])
+    >>> s.round(1).tolist()
+    [717.8, 284.6, 265.4]
+    """
+    _, S, Vt = np.linalg.svd(_held_orientation_map(axes_deg, tool_mm))      # |K v| = S_i along row i of Vt
+    return 1.0 / S[..., ::-1], np.swapaxes(Vt[..., ::-1, :], -1, -2)
+
+
+def force_ellipsoid(axes_deg, tool_mm=None):
+    """The forces (N) the TCP delivers along a held orientation with axis torques of norm 1 N m.
+
+    Power balance, tau . qd = f . v with qd = K v, gives f = K^T tau: the ellipsoid of the forces
+    has the directions of :func:`velocity_ellipsoid` and the semi-axes 1000 / s (s in mm/s per
+    rad/s), smallest first: where the arm moves fast it pushes weakly, and along a direction it
+    is losing it holds ever larger forces.
+
+    >>> f, d = force_ellipsoid([0, -90, 80, 0, 30, 0])
+    >>> f.round(3).tolist()
+    [1.393, 3.513, 3.768]
+    """
+    s, V = velocity_ellipsoid(axes_deg, tool_mm)
+    return 1000.0 / s, V
+
+
+def static_torques(axes_deg, wrench, tool_mm=None):
+    """tau = J^T F (N m): the axis torques with which the arm applies the wrench F at the TCP (MR 5.2).
+
+    ``wrench`` is (fx, fy, fz) in N, optionally followed by (mx, my, mz) in N m, in $ROBROOT,
+    the wrench the TCP exerts on what it touches (or on a payload it holds up). The linear rows
+    of J are taken in m per rad, so that N times m gives N m.
+
+    >>> tau = static_torques([0, -90, 90, 0, 0, 0], [0, 0, 49.05])   # hold 5 kg at the flange
+    >>> tau.round(2).tolist()
+    [0.0, -36.05, -36.05, 0.0, -5.64, 0.0]
+    """
+    F = np.asarray(wrench, dtype=float)
+    if F.shape[-1] == 3:
+        F = np.concatenate([F, np.zeros(F.shape[:-1] + (3,))], axis=-1)
+    if F.shape[-1] != 6 or not np.all(np.isfinite(F)):
+        raise ValueError(f"static_torques: the wrench must be fx, fy, fz (N)[, mx, my, mz (N m)], got {wrench!r}")
+    J = np.array(jacobian(axes_deg, tool_mm))
+    J[..., :3, :] /= 1000.0
+    return np.einsum("...ji,...j->...i", J, F) + 0.0
+
+
+def zero_torque_wrench(axes_deg, tool_mm=None):
+    """The wrench F (N, N m) at the TCP that needs no torque at all, J^T F = 0, scaled to |f| + |m| = 1.
+
+    It exists only at a singularity (elsewhere J^T has no null space and this returns the wrench
+    that needs the least torque, with ``sigma`` its torque per unit wrench). Unlike the "lost
+    twist" of :func:`singular_directions`, it does not depend on a length scale: J^T F = 0
+    holds or not whatever the units. Returns ``(sigma, F)``.
+
+    >>> s, F = zero_torque_wrench([0, -90, 90, 0, 0, 0])
+    >>> float(s) < 1e-9
+    True
+    """
+    J = np.array(jacobian(axes_deg, tool_mm))
+    J[..., :3, :] /= 1000.0
+    U, S, Vt = np.linalg.svd(np.swapaxes(J, -1, -2))
+    F = Vt[..., -1, :]
+    F = F / (np.linalg.norm(F[..., :3], axis=-1) + np.linalg.norm(F[..., 3:], axis=-1))[..., None]
+    sg = np.where(np.sum(F[..., :3], axis=-1) + 1e-3 * np.sum(F[..., 3:], axis=-1) < 0, -1.0, 1.0)
+    return S[..., -1], F * sg[..., None]
+
+
+def wrench_axis(wrench, at_mm=(0.0, 0.0, 0.0)):
+    """The screw axis of a wrench (f in N, m in N m about the point ``at_mm``): ``(point_mm, direction, pitch_mm)``.
+
+    Every wrench is a force f along a line plus a moment h f along the same line (Poinsot);
+    the line passes through ``point_mm`` = at + f x m / |f|^2 (the point of it nearest ``at``),
+    and h = f . m / |f|^2 is its pitch, in mm. A pure force has pitch 0. The wrenches of
+    :func:`static_torques` and :func:`zero_torque_wrench` have their moment about the TCP.
+
+    >>> p, d, h = wrench_axis([0, 0, 1, 0, -0.5, 0])     # 1 N up, 0.5 N m about -y: a force at x = 500 mm
+    >>> (p.round(3) + 0.0).tolist(), d.tolist(), round(float(h), 9)
+    ([500.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0.0)
+    """
+    F = np.asarray(wrench, dtype=float)
+    f, m = F[:3], F[3:]
+    ff = float(f @ f)
+    if ff < 1e-24:
+        raise ValueError("wrench_axis: a pure moment (no force) has no axis")
+    return np.asarray(at_mm, float) + 1000.0 * np.cross(f, m) / ff, f / np.sqrt(ff), 1000.0 * float(f @ m) / ff
+
+
+# ---------------------------------------------------------------------------------------------
+# Resolved-rate motion control (MR 6.3, RVC 8.2)
+
+class ResolvedRate:
+    """The result of :func:`resolved_rate`: times (s), axes (deg), axis speeds (deg/s), the TCP's
+    distance from the path (mm) and its orientation error (deg) at every step."""
+
+    def __init__(self, t, axes_deg, speeds_deg_s, path_error_mm, turn_error_deg):
+        self.t, self.axes_deg, self.speeds_deg_s = t, axes_deg, speeds_deg_s
+        self.path_error_mm, self.turn_error_deg = path_error_mm, turn_error_deg
+
+
+def _rotvec(R):
+    """The rotation vector (rad) of R (axis times angle), for angles below pi."""
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
+    s = np.linalg.norm(w)
+    c = (np.trace(R) - 1.0) / 2.0
+    ang = np.arctan2(s, c)
+    return w * (ang / s) if s > 1e-12 else w
+
+
+def resolved_rate(axes_deg, end_pose, duration_s, dt_s=0.012, damping_mm=0.0, gain_per_s=20.0):
+    """Drive the flange along the straight line to ``end_pose`` (X, Y, Z mm, A, B, C deg) by resolved rates.
+
+    At every step (12 ms, the controller's interpolation cycle) the twist along the line
+    (constant speed, the orientation turned at a constant rate about one axis), plus
+    ``gain_per_s`` times the pose error, is turned into axis speeds and integrated:
+
+    * ``damping_mm`` = 0: qd = J^-1 xi (the pure inverse; it needs unbounded A4, A6 speeds at
+      A5 = 0);
+    * ``damping_mm`` = lambda > 0: damped least squares, qd = J^T (J J^T + lambda^2 I)^-1 xi with
+      the linear rows of J and xi in units of 1000 mm (:data:`LENGTH_MM`): the speeds stay
+      bounded near a singularity, at the cost of an error in the twist there.
+
+    >>> r = resolved_rate([0, -90, 80, 0, 30, 0], kuka.forward([0, -80, 80, 0, 30, 0]), 1.0)
+    >>> float(np.abs(r.path_error_mm).max()) < 0.1
+    True
+    """
+    q = np.asarray(axes_deg, dtype=float).copy()
+    end = np.asarray(end_pose, dtype=float)
+    T0, T1 = kuka.forward_matrix(q), kuka.pose_to_matrix(end)
+    p0, p1 = T0[:3, 3], T1[:3, 3]
+    turn = _rotvec(T0[:3, :3].T @ T1[:3, :3])               # in the start frame
+    n = int(round(duration_s / dt_s))
+    t = np.arange(n + 1) * dt_s
+    lam = damping_mm / LENGTH_MM
+    Q, QD, E, W = np.empty((n + 1, 6)), np.zeros((n + 1, 6)), np.zeros(n + 1), np.zeros(n + 1)
+    Q[0] = q
+
+    def frame(s):
+        ang = np.linalg.norm(turn) * s
+        if ang > 0:
+            k = turn / np.linalg.norm(turn)
+            K = _skew(k)
+            R = np.eye(3) + np.sin(ang) * K + (1 - np.cos(ang)) * K @ K
+        else:
+            R = np.eye(3)
+        return p0 + s * (p1 - p0), T0[:3, :3] @ R
+
+    v = (p1 - p0) / duration_s
+    for k in range(n):
+        p_ref, R_ref = frame(min((k + 1) / n, 1.0))
+        w_ff = T0[:3, :3] @ turn / duration_s
+        T = kuka.forward_matrix(q)
+        e_p = p_ref - T[:3, 3]
+        e_w = _rotvec(R_ref @ T[:3, :3].T)
+        xi = np.r_[v + gain_per_s * e_p, w_ff + gain_per_s * e_w]
+        J = np.array(jacobian(q))
+        J[:3] /= LENGTH_MM
+        xi[:3] /= LENGTH_MM
+        if lam > 0:
+            qd = J.T @ np.linalg.solve(J @ J.T + lam ** 2 * np.eye(6), xi)
+        else:
+            qd = np.linalg.solve(J, xi)
+        q = q + np.degrees(qd) * dt_s
+        Q[k + 1], QD[k] = q, np.degrees(qd)
+        T = kuka.forward_matrix(q)
+        p_now, R_now = frame(min((k + 1) / n, 1.0))
+        d = T[:3, 3] - p0
+        u = (p1 - p0) / max(np.linalg.norm(p1 - p0), 1e-12)
+        E[k + 1] = np.linalg.norm(d - (d @ u) * u)
+        W[k + 1] = np.degrees(np.linalg.norm(_rotvec(R_now @ T[:3, :3].T)))
+    QD[n] = QD[n - 1]
+    return ResolvedRate(t, Q, QD, E, W)
