@@ -32,15 +32,74 @@ import numpy as np
 from . import model
 
 __all__ = ["torques", "gravity", "bias", "mass_matrix", "accelerations", "energy", "power",
-           "simulate", "pd_controller", "planar_2r_model", "GRAVITY_M_S2", "Simulation"]
+           "simulate", "pd_controller", "planar_2r_model", "GRAVITY_M_S2", "Simulation", "Payload",
+           "RATED_PAYLOAD", "payload_model", "newton_euler", "mass_matrix_from_jacobians",
+           "computed_torque_controller", "torque_jump"]
 
 #: standard gravity, m/s^2, along -z of $ROBROOT (the robot stands on the floor)
 GRAVITY_M_S2 = 9.81
 
 
-def _model():
-    m, d = model.load()
-    return m, d
+class Payload:
+    """A load on the flange: ``mass_kg``, its centre of mass ``com_mm`` (X, Y, Z in the flange frame)
+    and its inertia about that centre ``inertia_kgm2`` (Jx, Jy, Jz along the flange's axes), as
+    KRL's LOAD_DATA[n] = {M, CM {X, Y, Z, A, B, C}, J {X, Y, Z}} states it (A, B, C of CM zero here).
+
+    >>> Payload(5.0, (0, 0, 80)).krl()
+    '{M 5.0, CM {X 0.0, Y 0.0, Z 80.0, A 0.0, B 0.0, C 0.0}, J {X 0.0, Y 0.0, Z 0.0}}'
+    """
+
+    def __init__(self, mass_kg, com_mm=(0.0, 0.0, 0.0), inertia_kgm2=(0.0, 0.0, 0.0)):
+        self.mass_kg = float(mass_kg)
+        self.com_mm = tuple(float(v) for v in com_mm)
+        self.inertia_kgm2 = tuple(float(v) for v in inertia_kgm2)
+        if not (np.isfinite(self.mass_kg) and self.mass_kg >= 0) or len(self.com_mm) != 3 \
+                or len(self.inertia_kgm2) != 3 or min(self.inertia_kgm2) < 0:
+            raise ValueError(f"Payload: need a mass >= 0 kg, a centre X, Y, Z (mm) and inertias >= 0 (kg m^2), "
+                             f"got {mass_kg!r}, {com_mm!r}, {inertia_kgm2!r}")
+
+    def key(self):
+        return (self.mass_kg, self.com_mm, self.inertia_kgm2)
+
+    def krl(self):
+        x, y, z = self.com_mm
+        jx, jy, jz = self.inertia_kgm2
+        return (f"{{M {self.mass_kg:.1f}, CM {{X {x:.1f}, Y {y:.1f}, Z {z:.1f}, A 0.0, B 0.0, C 0.0}}, "
+                f"J {{X {jx:.4g}, Y {jy:.4g}, Z {jz:.4g}}}}}").replace("J {X 0, Y 0, Z 0}", "J {X 0.0, Y 0.0, Z 0.0}")
+
+    def __repr__(self):
+        return f"Payload({self.mass_kg:g} kg at {self.com_mm} mm)"
+
+
+#: the KR 5 arc's rated payload, 5 kg (KUKA's data sheet), here at the flange's centre
+RATED_PAYLOAD = Payload(5.0)
+
+_PAYLOAD_MODELS = {}
+
+
+def payload_model(payload):
+    """A copy of the arm's pinocchio model with ``payload`` added to the body of A6: ``(model, data)``.
+
+    The payload's inertia (in the flange frame) is moved into A6's joint frame by the flange's
+    placement and added to the link's; the URDF and the course's own model stay as they are.
+    """
+    if payload is None:
+        return model.load()
+    k = payload.key()
+    if k not in _PAYLOAD_MODELS:
+        import pinocchio as pin
+
+        base, _ = model.load()
+        m = pin.Model(base)
+        frame = m.frames[m.getFrameId("flange")]
+        load = pin.Inertia(payload.mass_kg, np.asarray(payload.com_mm) / 1000.0, np.diag(payload.inertia_kgm2))
+        m.inertias[frame.parentJoint] = m.inertias[frame.parentJoint] + frame.placement.act(load)
+        _PAYLOAD_MODELS[k] = (m, m.createData())
+    return _PAYLOAD_MODELS[k]
+
+
+def _model(payload=None):
+    return payload_model(payload)
 
 
 def _joint_array(name, value, shape=None):
@@ -70,7 +129,7 @@ def _rows(axes_deg, *others):
     return q.shape[:-1], out
 
 
-def torques(axes_deg, vel_deg_s=0.0, acc_deg_s2=0.0):
+def torques(axes_deg, vel_deg_s=0.0, acc_deg_s2=0.0, payload=None):
     """Joint torques (N m) that give the accelerations at the axes and speeds: RNEA, ``(..., 6)``.
 
     ``vel_deg_s`` and ``acc_deg_s2`` broadcast against the axes (0 for a scalar 0). With both
@@ -82,14 +141,14 @@ def torques(axes_deg, vel_deg_s=0.0, acc_deg_s2=0.0):
     import pinocchio as pin
 
     shape, (q, v, a) = _rows(axes_deg, ("vel_deg_s", vel_deg_s), ("acc_deg_s2", acc_deg_s2))
-    m, d = _model()
+    m, d = _model(payload)
     out = np.empty_like(q)
     for k in range(len(q)):
         out[k] = pin.rnea(m, d, q[k], v[k], a[k])
     return out.reshape(shape + (6,))
 
 
-def gravity(axes_deg):
+def gravity(axes_deg, payload=None):
     """The torques (N m) that hold the arm still against gravity, g(q), ``(..., 6)``.
 
     >>> gravity([0, -90, 90, 0, 0, 0]).round(1)     # HOME: A2 and A3 hold the level forearm
@@ -98,26 +157,26 @@ def gravity(axes_deg):
     import pinocchio as pin
 
     shape, (q,) = _rows(axes_deg)
-    m, d = _model()
+    m, d = _model(payload)
     out = np.empty_like(q)
     for k in range(len(q)):
         out[k] = pin.computeGeneralizedGravity(m, d, q[k])
     return out.reshape(shape + (6,))
 
 
-def bias(axes_deg, vel_deg_s):
+def bias(axes_deg, vel_deg_s, payload=None):
     """h(q, qd) = C(q, qd) qd + g(q) (N m): the torques needed for zero acceleration, ``(..., 6)``."""
     import pinocchio as pin
 
     shape, (q, v) = _rows(axes_deg, ("vel_deg_s", vel_deg_s))
-    m, d = _model()
+    m, d = _model(payload)
     out = np.empty_like(q)
     for k in range(len(q)):
         out[k] = pin.nonLinearEffects(m, d, q[k], v[k])
     return out.reshape(shape + (6,))
 
 
-def mass_matrix(axes_deg):
+def mass_matrix(axes_deg, payload=None):
     """The mass matrix M(q) (kg m^2, symmetric positive definite): CRBA, ``(..., 6, 6)``.
 
     Torque in N m = M @ acceleration in rad/s^2.
@@ -129,7 +188,7 @@ def mass_matrix(axes_deg):
     import pinocchio as pin
 
     shape, (q,) = _rows(axes_deg)
-    m, d = _model()
+    m, d = _model(payload)
     out = np.empty((len(q), 6, 6))
     for k in range(len(q)):
         out[k] = pin.crba(m, d, q[k])
@@ -138,7 +197,7 @@ def mass_matrix(axes_deg):
     return out.reshape(shape + (6, 6))
 
 
-def accelerations(axes_deg, vel_deg_s, torques_nm):
+def accelerations(axes_deg, vel_deg_s, torques_nm, payload=None):
     """Forward dynamics: the accelerations (deg/s^2) that torques (N m) give at axes and speeds (ABA).
 
     >>> accelerations([0, -90, 90, 0, 0, 0], 0.0, gravity([0, -90, 90, 0, 0, 0])).round(9) + 0.0
@@ -151,14 +210,14 @@ def accelerations(axes_deg, vel_deg_s, torques_nm):
     if tau.shape[-1:] != (6,) or not np.all(np.isfinite(tau)):
         raise ValueError(f"torques_nm: expected 6 finite torques A1..A6 (N m) in the last dimension, got {tau!r}")
     tau = np.broadcast_to(tau, shape + (6,)).reshape(-1, 6)
-    m, d = _model()
+    m, d = _model(payload)
     out = np.empty_like(q)
     for k in range(len(q)):
         out[k] = pin.aba(m, d, q[k], v[k], tau[k])
     return np.degrees(out).reshape(shape + (6,))
 
 
-def energy(axes_deg, vel_deg_s):
+def energy(axes_deg, vel_deg_s, payload=None):
     """Kinetic and potential energy (J) of the arm: ``(kinetic, potential)``, each of the batch shape.
 
     The potential energy is m g z summed over the links (zero at the floor of $ROBROOT).
@@ -166,7 +225,7 @@ def energy(axes_deg, vel_deg_s):
     import pinocchio as pin
 
     shape, (q, v) = _rows(axes_deg, ("vel_deg_s", vel_deg_s))
-    m, d = _model()
+    m, d = _model(payload)
     kin, pot = np.empty(len(q)), np.empty(len(q))
     for k in range(len(q)):
         kin[k] = pin.computeKineticEnergy(m, d, q[k], v[k])
@@ -183,18 +242,21 @@ def power(torques_nm, vel_deg_s):
     return np.asarray(torques_nm, dtype=float) * np.radians(np.asarray(vel_deg_s, dtype=float))
 
 
-def pd_controller(target_deg, kp_nm_rad=None, kd_nms_rad=None, gravity_compensation=True):
+def pd_controller(target_deg, kp_nm_rad=None, kd_nms_rad=None, gravity_compensation=True, payload=None):
     """A joint PD controller, tau = Kp (q* - q) + Kd (0 - qd) [+ g(q)], as ``f(t, q_deg, qd_deg_s)``.
 
-    ``kp_nm_rad`` and ``kd_nms_rad`` are per axis (N m/rad, N m s/rad); the defaults give
-    every axis a natural frequency of 5 Hz and critical damping for the diagonal of the
-    mass matrix in the target pose. With ``gravity_compensation`` the
-    controller adds g(q), so that it holds the target without a steady error.
+    ``kp_nm_rad`` and ``kd_nms_rad`` are per axis (N m/rad, N m s/rad); the defaults are
+    Kp_i = M_ii w^2 and Kd_i = 2 M_ii w with w = 2 pi 5 Hz and M the mass matrix at the target:
+    each axis would be critically damped at 5 Hz if it were alone. M is not diagonal, so the axes
+    push one another and the response is not that (an axis may overshoot); it still converges,
+    by the Lyapunov function V = 1/2 qd^T M qd + 1/2 e^T Kp e, whose rate is -qd^T Kd qd. With
+    ``gravity_compensation`` the controller adds g(q) (of the model with ``payload``), so that it
+    holds the target without a steady error.
     """
     target = np.asarray(target_deg, dtype=float)
     _joint_array("target_deg", target)
     if kp_nm_rad is None or kd_nms_rad is None:
-        inertia = np.diag(mass_matrix(target))
+        inertia = np.diag(mass_matrix(target, payload=payload))
         wn = 2 * np.pi * 5.0
         kp = inertia * wn ** 2 if kp_nm_rad is None else np.asarray(kp_nm_rad, dtype=float)
         kd = 2 * inertia * wn if kd_nms_rad is None else np.asarray(kd_nms_rad, dtype=float)
@@ -203,7 +265,7 @@ def pd_controller(target_deg, kp_nm_rad=None, kd_nms_rad=None, gravity_compensat
 
     def control(t, q_deg, qd_deg_s):
         tau = kp * np.radians(target - q_deg) - kd * np.radians(qd_deg_s)
-        return tau + gravity(q_deg) if gravity_compensation else tau
+        return tau + gravity(q_deg, payload=payload) if gravity_compensation else tau
 
     control.target_deg = target
     return control
@@ -215,13 +277,13 @@ class Simulation:
     def __init__(self, t, axes_deg, vel_deg_s, torques_nm):
         self.t, self.axes_deg, self.vel_deg_s, self.torques_nm = t, axes_deg, vel_deg_s, torques_nm
 
-    def energy(self):
+    def energy(self, payload=None):
         """Kinetic plus potential energy (J) at every sample."""
-        kin, pot = energy(self.axes_deg, self.vel_deg_s)
+        kin, pot = energy(self.axes_deg, self.vel_deg_s, payload=payload)
         return kin + pot
 
 
-def simulate(axes_deg, vel_deg_s=0.0, duration_s=1.0, dt_s=1e-3, control=None, damping_nms_rad=0.0):
+def simulate(axes_deg, vel_deg_s=0.0, duration_s=1.0, dt_s=1e-3, control=None, damping_nms_rad=0.0, payload=None):
     """Integrate the arm's motion with the brakes off: classical 4th-order Runge-Kutta, fixed step.
 
     ``control(t, q_deg, qd_deg_s) -> tau`` (N m) is held over each step (a digital
@@ -244,11 +306,11 @@ def simulate(axes_deg, vel_deg_s=0.0, duration_s=1.0, dt_s=1e-3, control=None, d
     if not (np.isfinite(duration_s) and duration_s > 0 and np.isfinite(dt_s) and 0 < dt_s <= duration_s):
         raise ValueError(f"simulate: need 0 < dt_s ({dt_s}) <= duration_s ({duration_s})")
     n = int(round(duration_s / dt_s))
-    m, d = _model()
+    m, d = _model(payload)
     b = np.broadcast_to(np.asarray(damping_nms_rad, dtype=float), (6,))
 
     def f(q, v, tau):
-        return v, pin.aba(m, d, q, v, tau - b * v)
+        return v, pin.aba(m, d, q, v, tau - b * v)   # noqa: B023
 
     t = np.arange(n + 1) * dt_s
     Q, V, T = np.empty((n + 1, 6)), np.empty((n + 1, 6)), np.zeros((n + 1, 6))
@@ -294,3 +356,110 @@ def planar_2r_model(l1_m=1.0, l2_m=0.6, m1_kg=10.0, m2_kg=6.0, g_m_s2=GRAVITY_M_
         parent = jid
     mdl.gravity.linear = np.array([0.0, -g_m_s2, 0.0])
     return mdl, mdl.createData()
+
+
+def computed_torque_controller(reference, wn_hz=5.0, payload=None, model_payload="same"):
+    """Computed-torque control, tau = M(q) (qdd* + Kd ed + Kp e) + h(q, qd), as ``f(t, q_deg, qd_deg_s)``.
+
+    ``reference(t)`` returns the wanted (q*, qd*, qdd*) in deg, deg/s, deg/s^2; e = q* - q. With
+    the model exact, the error obeys ed' + Kd ed + Kp e = 0 on every axis apart, with
+    Kp = w^2 and Kd = 2 w (w = 2 pi ``wn_hz``): critically damped, decoupled. ``model_payload``
+    is the payload the controller believes in ("same": the one the arm carries, ``payload``).
+    """
+    believed = payload if isinstance(model_payload, str) and model_payload == "same" else model_payload
+    w = 2 * np.pi * wn_hz
+    kp, kd = w ** 2, 2 * w
+
+    def control(t, q_deg, qd_deg_s):
+        q_ref, qd_ref, qdd_ref = (np.asarray(v, dtype=float) for v in reference(t))
+        e, ed = np.radians(q_ref - q_deg), np.radians(qd_ref - qd_deg_s)
+        a = np.radians(qdd_ref) + kd * ed + kp * e
+        return mass_matrix(q_deg, payload=believed) @ a + bias(q_deg, qd_deg_s, payload=believed)
+
+    return control
+
+
+def torque_jump(axes_deg, acc_jump_deg_s2, payload=None):
+    """The step of the joint torques (N m) when the accelerations jump by ``acc_jump_deg_s2`` at once: M(q) dqdd.
+
+    Speeds and angles do not jump, so neither do the Coriolis and gravity terms: the torque
+    jumps by exactly M(q) times the acceleration's jump (in rad/s^2), however finely it is
+    sampled. The trapezoid of chapter 06 has such jumps at the ends of its ramps.
+
+    >>> float(torque_jump([0, -90, 90, 0, 0, 0], [0, 0, 30, 0, 0, 0])[2].round(2)) > 0
+    True
+    """
+    return mass_matrix(axes_deg, payload=payload) @ np.radians(np.asarray(acc_jump_deg_s2, dtype=float))
+
+
+def newton_euler(axes_deg, vel_deg_s=0.0, acc_deg_s2=0.0, payload=None):
+    """Inverse dynamics by the recursive Newton-Euler algorithm written out in numpy (one pose, N m).
+
+    The same as :func:`torques` (pinocchio's RNEA), for reading: the link inertias and the joint
+    placements are taken from the pinocchio model, every joint turns about its frame's z.
+
+    * outwards, link by link: angular velocity w_i = R^T w_(i-1) + z qd_i, angular acceleration
+      dw_i = R^T dw_(i-1) + (R^T w_(i-1)) x z qd_i + z qdd_i, the joint origin's acceleration
+      a_i = R^T (a_(i-1) + dw_(i-1) x p + w_(i-1) x (w_(i-1) x p)), starting from a_0 = -gravity
+      (the base accelerating upwards stands for gravity pulling down), and the centre of mass's
+      a_c = a_i + dw_i x c + w_i x (w_i x c);
+    * inwards: the force f_i = m a_c + R f_(i+1) and the moment about the joint
+      n_i = I dw + w x I w + c x m a_c + R n_(i+1) + p x R f_(i+1); the torque is tau_i = z . n_i.
+    """
+    m, _ = _model(payload)
+    q = _joint_array("axes_deg", axes_deg).reshape(6)
+    qd = _joint_array("vel_deg_s", vel_deg_s, (6,)).reshape(6)
+    qdd = _joint_array("acc_deg_s2", acc_deg_s2, (6,)).reshape(6)
+    z = np.array([0.0, 0.0, 1.0])
+    w, dw, a = np.zeros(3), np.zeros(3), -np.asarray(m.gravity.linear, dtype=float)
+    Rs, ps, fs, ns = [], [], [], []
+    for i in range(6):
+        X = m.jointPlacements[i + 1]
+        c, s = np.cos(q[i]), np.sin(q[i])
+        R = X.rotation @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        p = X.translation
+        a = R.T @ (a + np.cross(dw, p) + np.cross(w, np.cross(w, p)))
+        wp = R.T @ w
+        w = wp + z * qd[i]
+        dw = R.T @ dw + np.cross(wp, z * qd[i]) + z * qdd[i]
+        inertia = m.inertias[i + 1]
+        com, I, mass = inertia.lever, inertia.inertia, inertia.mass
+        ac = a + np.cross(dw, com) + np.cross(w, np.cross(w, com))
+        Rs.append(R), ps.append(p)
+        fs.append(mass * ac)
+        ns.append(I @ dw + np.cross(w, I @ w) + np.cross(com, mass * ac))
+    tau = np.empty(6)
+    f_next, n_next = np.zeros(3), np.zeros(3)
+    for i in range(5, -1, -1):
+        f = fs[i] + (Rs[i + 1] @ f_next if i < 5 else 0.0)
+        n = ns[i] + (Rs[i + 1] @ n_next + np.cross(ps[i + 1], Rs[i + 1] @ f_next) if i < 5 else 0.0)
+        tau[i] = n[2]
+        f_next, n_next = f, n
+    return tau
+
+
+def mass_matrix_from_jacobians(axes_deg, payload=None):
+    """M(q) = sum over the links of m J_v^T J_v + J_w^T R I R^T J_w (kg m^2), from each link's Jacobian.
+
+    The kinetic energy is 1/2 qd^T M qd, and link i's is 1/2 m |v_c|^2 + 1/2 w^T (R I R^T) w with
+    v_c = J_v qd the velocity of its centre of mass and w = J_w qd; the columns of J_v and J_w
+    are those of chapter 05, z_j x (c - o_j) and z_j, for the axes j up to i. Held to CRBA.
+    """
+    import pinocchio as pin
+
+    m, d = _model(payload)
+    q = _joint_array("axes_deg", axes_deg).reshape(6)
+    pin.forwardKinematics(m, d, q)
+    z = [d.oMi[j + 1].rotation[:, 2] for j in range(6)]
+    o = [d.oMi[j + 1].translation for j in range(6)]
+    M = np.zeros((6, 6))
+    for i in range(6):
+        X, inertia = d.oMi[i + 1], m.inertias[i + 1]
+        c = X.translation + X.rotation @ inertia.lever
+        Jv, Jw = np.zeros((3, 6)), np.zeros((3, 6))
+        for j in range(i + 1):
+            Jv[:, j] = np.cross(z[j], c - o[j])
+            Jw[:, j] = z[j]
+        Iw = X.rotation @ inertia.inertia @ X.rotation.T
+        M += inertia.mass * Jv.T @ Jv + Jw.T @ Iw @ Jw
+    return M

@@ -191,3 +191,104 @@ def test_lagrange_equations_of_the_2r_arm_equal_pinocchios_rnea():
 
 def sp_free_of(expr, symbols):
     return not (expr.free_symbols & set(symbols))
+
+
+# --- Newton-Euler in numpy, M from the link Jacobians, the payload, computed torque ---
+
+def _random_state(n, seed):
+    rng = np.random.default_rng(seed)
+    return (rng.uniform(kuka.LIMITS[:, 0], kuka.LIMITS[:, 1], (n, 6)), rng.uniform(-1, 1, (n, 6)) * kuka.VMAX,
+            rng.uniform(-300, 300, (n, 6)))
+
+
+@pytest.mark.parametrize("payload", [None, dynamics.Payload(5.0, (10.0, -20.0, 80.0), (0.01, 0.02, 0.03))])
+def test_numpy_newton_euler_equals_pinocchios_rnea(payload):
+    q, v, a = _random_state(50, 101)
+    for k in range(50):
+        assert np.allclose(dynamics.newton_euler(q[k], v[k], a[k], payload=payload),
+                           dynamics.torques(q[k], v[k], a[k], payload=payload), atol=1e-9)
+
+
+@pytest.mark.parametrize("payload", [None, dynamics.RATED_PAYLOAD])
+def test_mass_matrix_from_link_jacobians_equals_crba(payload):
+    q, _, _ = _random_state(50, 102)
+    for k in range(50):
+        assert np.allclose(dynamics.mass_matrix_from_jacobians(q[k], payload=payload),
+                           dynamics.mass_matrix(q[k], payload=payload), atol=1e-10)
+
+
+def test_the_rated_payload_against_a_hand_computation():
+    stretched = np.zeros(6)                      # flange 1515 mm out at the height of A2... levers by hand
+    g0 = dynamics.gravity(stretched)
+    g5 = dynamics.gravity(stretched, payload=dynamics.RATED_PAYLOAD)
+    w = 5.0 * dynamics.GRAVITY_M_S2
+    assert np.isclose(g5[1] - g0[1], -w * (1.515 - 0.180))      # A2: lever from A2 to the flange
+    assert np.isclose(g5[2] - g0[2], -w * (1.515 - 0.180 - 0.600))  # A3
+    assert round(100 * (g5[1] / g0[1] - 1)) == 18 and round(100 * (g5[2] / g0[2] - 1)) == 87
+    M0 = dynamics.mass_matrix(stretched)
+    M5 = dynamics.mass_matrix(stretched, payload=dynamics.RATED_PAYLOAD)
+    assert np.isclose(M5[4, 4] - M0[4, 4], 5.0 * 0.115 ** 2)   # A5 swings the 5 kg at b6 = 115 mm
+    assert M5[4, 4] > 10 * M0[4, 4]
+    assert dynamics.RATED_PAYLOAD.krl() == "{M 5.0, CM {X 0.0, Y 0.0, Z 0.0, A 0.0, B 0.0, C 0.0}, J {X 0.0, Y 0.0, Z 0.0}}"
+
+
+def test_payload_gravity_is_j_transpose_of_its_weight():
+    from kr5lib import velocity
+    P = dynamics.Payload(4.0, (30.0, 10.0, 60.0))
+    for a in _random_state(10, 103)[0]:
+        extra = dynamics.gravity(a, payload=P) - dynamics.gravity(a)
+        assert np.allclose(extra, velocity.static_torques(a, [0, 0, 4.0 * dynamics.GRAVITY_M_S2], tool_mm=P.com_mm), atol=1e-9)
+
+
+def test_payload_is_refused_when_it_makes_no_sense():
+    with pytest.raises(ValueError, match="mass"):
+        dynamics.Payload(-1.0)
+
+
+def test_skew_symmetry_of_mdot_minus_2c_for_the_2r_arm():
+    import sympy as sp
+    from kr5lib import symbolic
+    dyn = symbolic.planar_2r_dynamics()
+    C = symbolic.christoffel_matrix(dyn.M, dyn.q, dyn.qd)
+    Mdot = sum((dyn.M.diff(q) * qd for q, qd in zip(dyn.q, dyn.qd)), sp.zeros(2, 2))
+    N = (Mdot - 2 * C).applyfunc(sp.simplify)
+    assert (N + N.T).applyfunc(sp.simplify) == sp.zeros(2, 2) and N != sp.zeros(2, 2)
+    assert (C * sp.Matrix(dyn.qd) - dyn.c).applyfunc(sp.simplify) == sp.zeros(2, 1)
+
+
+def test_torque_jump_of_the_trapezoid_is_m33_times_its_acceleration_jump_at_any_sampling():
+    start, end = kuka.HOME.copy(), kuka.HOME.copy()
+    start[2], end[2] = 60.0, 120.0
+    t = np.linspace(0, 3, 30001)
+    qdd = trajectory.trapezoid(start, end, 3.0, t).qdd[:, 2]
+    t_ramp = t[int(np.argmax(np.abs(np.diff(qdd)) > 1.0))]          # the first ramp's end
+    for h in (1e-3, 1e-4, 1e-6):
+        p = trajectory.trapezoid(start, end, 3.0, np.array([t_ramp - h, t_ramp + 2 * h]))
+        tau = dynamics.torques(p.q, p.qd, p.qdd)
+        assert abs(abs(tau[1, 2] - tau[0, 2]) - 1.75) < 0.01 + 200 * h
+    jump = dynamics.torque_jump(p.q[0], [0, 0, 30.0, 0, 0, 0])
+    assert round(float(jump[2]), 2) == 1.75
+
+
+def test_the_cycloids_torque_rate_is_bounded_whatever_the_sampling():
+    start, end = kuka.HOME.copy(), kuka.HOME.copy()
+    start[2], end[2] = 60.0, 120.0
+    rates = []
+    for n in (3001, 30001):
+        t = np.linspace(0, 3, n)
+        p = trajectory.cycloid(start, end, 3.0, t)
+        rates.append(np.abs(np.diff(dynamics.torques(p.q, p.qd, p.qdd)[:, 2])).max() / (t[1] - t[0]))
+    assert abs(rates[0] - rates[1]) < 0.01 * rates[1] and round(rates[1], 1) == 32.7
+
+
+def test_computed_torque_tracks_the_seeds_cycloid():
+    start, end = kuka.HOME.copy(), kuka.HOME.copy()
+    start[2], end[2] = 60.0, 120.0
+
+    def ref(t):
+        p = trajectory.cycloid(start, end, 3.0, np.array([t]))
+        return p.q[0], p.qd[0], p.qdd[0]
+
+    sim = dynamics.simulate(start, duration_s=3.0, dt_s=2e-3, control=dynamics.computed_torque_controller(ref))
+    err = sim.axes_deg - trajectory.cycloid(start, end, 3.0, sim.t).q
+    assert np.abs(err).max() < 0.05

@@ -190,3 +190,114 @@ def test_tcp_speed_falls_to_zero_towards_the_elbow_singularity():
         tw = velocity.singular_directions(velocity.SINGULAR_POSES["elbow"])[2]
         speeds.append(velocity.tcp_speed_limits(axes, tw[:3]).min())
     assert speeds[0] > speeds[1] > speeds[2] and speeds[2] < 0.02 * speeds[0]
+
+
+# --- Modern Robotics' Jacobians, the analytic Jacobian, det J, ellipsoids, statics, resolved rates ---
+
+def _random_axes(n, seed):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(kuka.LIMITS[:, 0], kuka.LIMITS[:, 1], (n, 6))
+
+
+def test_space_and_body_jacobians_are_pinocchios_world_and_local_in_mr_row_order():
+    import pinocchio as pin
+    from kr5lib import model
+    m, d = model.load()
+    swap = np.block([[np.zeros((3, 3)), np.eye(3)], [np.eye(3), np.zeros((3, 3))]])
+    for a in _random_axes(20, 51):
+        q = np.radians(a)
+        Jw = pin.computeFrameJacobian(m, d, q, m.getFrameId("flange"), pin.WORLD).copy()
+        Jl = pin.computeFrameJacobian(m, d, q, m.getFrameId("flange"), pin.LOCAL).copy()
+        Jw[:3] *= 1000.0
+        Jl[:3] *= 1000.0
+        assert np.allclose(velocity.space_jacobian(a), swap @ Jw, atol=1e-8)
+        assert np.allclose(velocity.body_jacobian(a), swap @ Jl, atol=1e-8)
+        assert np.allclose(velocity.space_jacobian(a), velocity.adjoint(kuka.forward_matrix(a)) @ velocity.body_jacobian(a), atol=1e-8)
+
+
+def test_the_geometric_and_the_space_jacobian_differ_by_the_flange_position():
+    a = np.array([20.0, -70.0, 100.0, 10.0, 50.0, 5.0])
+    J, Js = velocity.jacobian(a), velocity.space_jacobian(a)
+    assert np.abs(J[:3] - Js[3:]).max() > 500.0                    # not the same numbers
+    p = kuka.forward(a)[:3]
+    assert np.allclose(Js[3:] - np.cross(p, Js[:3].T).T, J[:3], atol=1e-9)   # v_s = v_p - w x p ... p x w
+
+
+def test_analytic_jacobian_is_the_derivative_of_kuka_forward():
+    for a in _random_axes(10, 52):
+        if abs(abs(kuka.forward(a)[4]) - 90) < 5:
+            continue
+        fd = np.empty((6, 6))
+        for i in range(6):
+            step = np.zeros(6)
+            step[i] = np.degrees(1e-6)
+            diff = kuka.forward(a + step) - kuka.forward(a - step)
+            diff[3:] = (diff[3:] + 180) % 360 - 180
+            fd[:, i] = np.r_[diff[:3], np.radians(diff[3:])] / 2e-6
+        assert np.allclose(velocity.analytic_jacobian(a), fd, atol=1e-4)
+
+
+def test_abc_rates_are_lost_at_b_90():
+    assert abs(np.linalg.det(velocity.abc_rate_matrix([10.0, 90.0, 20.0]))) < 1e-12
+    assert np.isclose(abs(np.linalg.det(velocity.abc_rate_matrix([10.0, 30.0, 20.0]))), np.cos(np.radians(30)))
+
+
+def test_det_j_closed_form_equals_numpy_over_random_poses():
+    a = _random_axes(3000, 53)
+    assert np.allclose(velocity.jacobian_determinant(a), np.abs(np.linalg.det(velocity.jacobian(a))), rtol=1e-9, atol=1e-3)
+
+
+def test_ellipsoids_are_dual_and_flatten_towards_the_elbow():
+    a = np.array([0.0, -60.0, kuka.PHI_DEG + 30.0, 0.0, 45.0, 0.0])
+    s, V = velocity.velocity_ellipsoid(a)
+    f, Vf = velocity.force_ellipsoid(a)
+    assert np.allclose(f * s, 1000.0) and np.allclose(V, Vf)
+    K = np.linalg.inv(velocity.jacobian(a))[:, :3]
+    for k in range(3):                           # the speeds of the tip of each semi-axis have norm 1 rad/s
+        assert np.isclose(np.linalg.norm(K @ (s[k] * V[:, k])), 1.0)
+    b = a.copy()
+    b[2] = kuka.PHI_DEG + 0.3
+    assert velocity.velocity_ellipsoid(b)[0][-1] < 0.02 * s[-1]
+
+
+def test_static_torques_by_virtual_work_and_by_hand():
+    a = np.array([20.0, -70.0, 100.0, 10.0, 50.0, 5.0])
+    F = np.array([10.0, -20.0, 30.0, 1.0, 2.0, -3.0])
+    qd = np.array([0.1, -0.2, 0.3, 0.4, -0.5, 0.6])
+    J = velocity.jacobian(a)
+    # power: tau . qd = f . v + m . w (v in m/s)
+    assert np.isclose(velocity.static_torques(a, F) @ qd, F[:3] @ (J[:3] @ qd) / 1000 + F[3:] @ (J[3:] @ qd))
+    # 5 kg held at the flange, stretched forward: A2's lever 1515 - 180 mm
+    tau = velocity.static_torques([0, 0, 0, 0, 0, 0], [0, 0, 5 * 9.81])
+    assert np.isclose(tau[1], -5 * 9.81 * 1.335) and np.isclose(tau[2], -5 * 9.81 * 0.735)
+
+
+@pytest.mark.parametrize("name", ["wrist", "shoulder", "elbow"])
+def test_zero_torque_wrench_needs_no_torque_and_does_not_depend_on_the_length_scale(name):
+    pose = velocity.SINGULAR_POSES[name]
+    s, F = velocity.zero_torque_wrench(pose)
+    assert s < 1e-9 and np.abs(velocity.static_torques(pose, F)).max() < 1e-9
+    J = velocity.jacobian(pose)
+    for scale in (1.0, 1000.0):                  # any units for the force: J^T F = 0 still
+        Js = J.copy()
+        Js[:3] /= scale
+        assert np.abs(Js.T @ np.r_[F[:3] * scale / 1000.0, F[3:]]).max() < 1e-9
+
+
+def test_the_wrist_zero_torque_wrench_is_a_force_along_y_through_the_a1_axis():
+    pose = velocity.SINGULAR_POSES["wrist"]
+    _, F = velocity.zero_torque_wrench(pose)
+    point, direction, pitch = velocity.wrench_axis(F, kuka.forward(pose)[:3])
+    assert np.allclose(np.abs(direction), [0, 1, 0], atol=1e-9) and abs(pitch) < 1e-9
+    assert np.allclose(point, [0.0, 0.0, 1120.0], atol=1e-6)
+
+
+def test_resolved_rate_through_the_wrist_needs_damping():
+    s = np.array([0.0, -80.0, 85.0, 60.0, 10.0, 0.0])
+    e = np.array([8.0, -75.0, 85.0, 60.0, -10.0, 0.0])
+    pure = velocity.resolved_rate(s, kuka.forward(e), 2.0)
+    dls = velocity.resolved_rate(s, kuka.forward(e), 2.0, damping_mm=20.0)
+    assert np.abs(pure.speeds_deg_s[:, 3]).max() > 10 * kuka.VMAX[3]
+    assert np.abs(dls.speeds_deg_s[:, 3]).max() < kuka.VMAX[3]
+    assert dls.path_error_mm.max() < 2.0 and dls.path_error_mm[-1] < 0.1
+    assert np.allclose(kuka.forward(dls.axes_deg[-1])[:3], kuka.forward(e)[:3], atol=1.0)
