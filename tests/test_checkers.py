@@ -356,7 +356,7 @@ NEAR_MISSES = {
 
 # The near misses of the step-by-step 6R tasks and of chapters 05 and 10 are written beside the tests
 # that explain them; every one of them is also held here, in the self-check and graded.
-from test_checkers_05_10 import column_dh_signs, column_from_frames, gravity_2r, singularities_right  # noqa: E402
+from test_checkers_05_10 import NEAR_MISSES as NEAR_MISSES_05_10  # noqa: E402
 from test_ik_teaching import student_arm, student_wrist  # noqa: E402
 
 NEAR_MISSES.update({
@@ -368,20 +368,8 @@ NEAR_MISSES.update({
                         "flip ignored": student_wrist(use_flip=False),
                         "singular below 1e-3": student_wrist(singular_below=1e-3),
                         "singularity not handled": student_wrist(singular_below=-1.0)},
-    "05.jacobian_column": {"DH signs": column_dh_signs,
-                           "m per rad": lambda a, i: np.r_[column_from_frames(a, i)[:3] / 1000,
-                                                           column_from_frames(a, i)[3:]]},
-    "05.singularities": {"A3 = 0 for the elbow": lambda a: (abs(a[4]) < 0.01, singularities_right(a)[1],
-                                                            abs(a[2]) < 0.01),
-                         "no shoulder": lambda a: (abs(a[4]) < 0.01, False, singularities_right(a)[2])},
-    "05.joint_speeds": {"radians": lambda a, v: np.linalg.solve(velocity.jacobian(a), np.r_[v, 0, 0, 0]),
-                        "transpose": lambda a, v: np.degrees(velocity.jacobian(a).T @ np.r_[v, 0, 0, 0])},
-    "10.gravity_2r": {"g = 9.8": lambda t1, t2, l1, l2, m1, m2: gravity_2r(t1, t2, l1, l2, m1, m2, g=9.8),
-                      "theta2 absolute": lambda t1, t2, l1, l2, m1, m2: gravity_2r(t1, 0.0, l1, l2, m1, m2)},
-    "10.profile_torques": {"gravity alone": lambda a0, a1, T, t: dynamics.gravity(trajectory.cycloid(a0, a1, T, t).q),
-                           "trapezoid": lambda a0, a1, T, t: dynamics.torques(*trajectory.trapezoid(a0, a1, T, t)[:3])},
-    "10.peak_power": {"deg/s for rad/s": lambda tau, qd: np.abs(tau * qd).max(axis=0)},
 })
+NEAR_MISSES.update(NEAR_MISSES_05_10)
 
 
 # The calibration tasks of chapter 07: the 4-point TCP's stacked system solved with a slip, and the
