@@ -4,10 +4,11 @@ Every notebook of ``notebooks/`` (or those named) is executed from top to bottom
 kernel and exported to ``OUTDIR/NN_name.html``; ``OUTDIR/index.html`` lists the chapters.
 Plots are embedded as images and 3D views (kr5lib.viz) carry their scene and the viewer
 script inside the page, so the whole folder works from the disk, with no kernel, server or
-network: the export's usual CDN links (require.js, MathJax, the widget manager) are replaced
-by a local stub. Equations are drawn as SVG images by matplotlib's mathtext (matrices as tables
-of such images; what mathtext cannot draw stays as its LaTeX source), and widgets (sliders) do
-not show: they need a kernel.
+network: the export's usual CDN links (require.js, the widget manager) are replaced by a local
+stub, and MathJax, which typesets every formula of the text and every sympy output, is copied
+into ``OUTDIR/assets/mathjax`` from the pip package jupyter-server-mathjax. Widgets (sliders) do
+not show: they need a kernel. The notebooks are executed ``--jobs`` at a time (default 2), each
+in its own kernel, whose sockets are encrypted (CurveZMQ) as in the course's lab.
 
 A notebook that raises keeps its page, with the error in it, and is flagged in the index;
 the command then exits with status 1 so that a build script notices.
@@ -66,8 +67,12 @@ def execute_notebook(path: Path, env: dict, timeout_s: float = DEFAULT_TIMEOUT_S
     from nbclient import NotebookClient
     from nbclient.exceptions import CellTimeoutError, DeadKernelError
 
+    from jupyter_client.manager import KernelManager
+
     nb = nbformat.read(path, as_version=4)
-    client = NotebookClient(nb, kernel_name="python3", allow_errors=True, timeout=int(timeout_s),
+    # encrypted kernel sockets, the setting ipykernel's "running over TCP without encryption" asks for
+    km = KernelManager(kernel_name="python3", transport_encryption="auto")
+    client = NotebookClient(nb, km=km, kernel_name="python3", allow_errors=True, timeout=int(timeout_s),
                             startup_timeout=60, resources={"metadata": {"path": str(path.parent)}})
     t0 = time.monotonic()
     errors = []
@@ -77,6 +82,9 @@ def execute_notebook(path: Path, env: dict, timeout_s: float = DEFAULT_TIMEOUT_S
         errors.append((None, f"timed out after {timeout_s:g} s"))
     except DeadKernelError:
         errors.append((None, "the kernel died"))
+    finally:
+        if km.has_kernel:                           # the client does not own a manager it was given
+            km.shutdown_kernel(now=False)
     for i, cell in enumerate(nb.cells, 1):
         for out in cell.get("outputs", []):
             if out.get("output_type") == "error":
@@ -84,115 +92,28 @@ def execute_notebook(path: Path, env: dict, timeout_s: float = DEFAULT_TIMEOUT_S
     return nb, errors, time.monotonic() - t0
 
 
-_TEX_SUBS = [(r"\\le(?![a-zA-Z])", r"\\leq"), (r"\\ge(?![a-zA-Z])", r"\\geq"),
-             (r"\\(?:text|operatorname)\{", r"\\mathrm{"), (r"\\,", r"\\ ")]
-_CODE = re.compile(r"(```.*?```|`[^`\n]*`)", re.S)
-_DISPLAY = re.compile(r"\$\$(.+?)\$\$", re.S)
-_INLINE = re.compile(r"(?<![\\$])\$([^$\n]+?)\$(?!\$)")
+#: MathJax 2.7 as the pip package jupyter-server-mathjax ships it: copied into the site, so that
+#: every formula of the markdown and every sympy output is typeset with no network
+MATHJAX_CONFIG = "TeX-AMS-MML_HTMLorMML-full,Safe"
 
 
-_MATRIX = re.compile(r"(?:\\left\s*([\[(])\s*)?\\begin\{([pb]?matrix)\}(.*?)\\end\{\2\}(?:\s*\\right\s*[\])])?", re.S)
+def mathjax_dir() -> Path:
+    """The folder of the MathJax.js that jupyter-server-mathjax installs."""
+    import jupyter_server_mathjax
+
+    return Path(jupyter_server_mathjax.__file__).resolve().parent / "static"
 
 
-def _svg(tex: str, size: float, alt: str) -> str | None:
-    """One piece of LaTeX as an <img> of its SVG drawn by mathtext, or None where it cannot."""
-    import base64
-    import io
+def _copy_mathjax(out: Path) -> None:
+    import shutil
 
-    from matplotlib import mathtext
-    from matplotlib.font_manager import FontProperties
-
-    body = " ".join(tex.split())                  # mathtext reads one line
-    for pattern, repl in _TEX_SUBS:
-        body = re.sub(pattern, repl, body)
-    if not body or "\\begin" in body or "\\\\" in body:
-        return None
-    buf = io.BytesIO()
-    try:
-        mathtext.math_to_image(f"${body}$", buf, format="svg", prop=FontProperties(size=size))
-    except Exception:
-        return None
-    return (f'<img class="kr5-math" alt="{html.escape(alt)}" style="vertical-align:middle" '
-            f'src="data:image/svg+xml;base64,{base64.b64encode(buf.getvalue()).decode()}">')
+    shutil.copytree(mathjax_dir(), out / "assets" / "mathjax", dirs_exist_ok=True,
+                    ignore=shutil.ignore_patterns("*.md", "test", "unpacked", "docs"))
 
 
-def _matrix_html(m, size: float) -> str | None:
-    """A matrix environment as an HTML table of mathtext cells between brackets."""
-    bracket = m.group(1) or ("(" if m.group(2) == "pmatrix" else "[")
-    rows = [r.split("&") for r in re.split(r"\\\\", m.group(3)) if r.strip()]
-    cells = []
-    for row in rows:
-        imgs = [_svg(c, size, c.strip()) if c.strip() else "" for c in row]
-        if any(i is None for i in imgs):
-            return None
-        cells.append("".join(f'<td style="padding:1px 6px;text-align:center;border:none">{i}</td>' for i in imgs))
-    radius = "10px" if bracket == "(" else "0"
-    return ('<table style="display:inline-table;vertical-align:middle;border-collapse:separate;margin:0 3px;'
-            f'border-left:1.5px solid #222;border-right:1.5px solid #222;border-radius:{radius}">'
-            + "".join(f"<tr>{c}</tr>" for c in cells) + "</table>")
-
-
-def render_math(tex: str, display: bool = False) -> str | None:
-    """LaTeX as inline SVG images (matplotlib's mathtext), or None where mathtext cannot.
-
-    Display math may hold matrices (pmatrix, bmatrix, sympy's \\left[\\begin{matrix}): they become
-    tables of images; its equation number ``\\tag{4.3}`` becomes "(4.3)" on the right.
-
-    >>> render_math(r"\\theta_2 = \\pm\\cos^{-1} c").startswith('<img class="kr5-math"')
-    True
-    >>> "<table" in render_math(r"R = \\begin{pmatrix} a & b \\\\ c & d \\end{pmatrix}", display=True)
-    True
-    >>> render_math(r"\\begin{cases} a \\end{cases}") is None
-    True
-    """
-    tag = re.search(r"\\tag\{([^}]*)\}", tex)
-    body = re.sub(r"\\tag\{[^}]*\}", "", tex).strip()
-    size = 14 if display else 11.5
-    pieces, pos = [], 0
-    for m in (_MATRIX.finditer(body) if display else ()):
-        before = body[pos:m.start()].strip()
-        if before:
-            pieces.append(_svg(before, size, before))
-        pieces.append(_matrix_html(m, size))
-        pos = m.end()
-    rest = body[pos:].strip()
-    if rest or not pieces:
-        pieces.append(_svg(rest, size, tex.strip()))
-    if any(p is None for p in pieces):
-        return None
-    if not display:
-        return pieces[0]
-    number = f'<span style="position:absolute;right:0;top:40%">({html.escape(tag.group(1))})</span>' if tag else ""
-    return ('<div style="position:relative;text-align:center;margin:.6em 0">' + "".join(pieces) + number + "</div>")
-
-
-def _math_to_images(markdown: str) -> str:
-    """Markdown with its $$...$$ and $...$ turned into images (code spans left alone); what
-    mathtext cannot draw stays as its LaTeX source in a code box."""
-    def display(m):
-        out = render_math(m.group(1), display=True)
-        return "\n\n" + (out or f'<pre class="kr5-tex">{html.escape(m.group(0))}</pre>') + "\n\n"
-
-    def inline(m):
-        return render_math(m.group(1)) or f"<code>{html.escape(m.group(0))}</code>"
-
-    parts = _CODE.split(markdown)
-    for i in range(0, len(parts), 2):
-        parts[i] = _INLINE.sub(inline, _DISPLAY.sub(display, parts[i]))
-    return "".join(parts)
-
-
-def _latex_output_to_image(out) -> None:
-    """A text/latex output (sympy's) drawn as an image; its plain text where mathtext cannot."""
-    data = out.get("data", {})
-    if "text/latex" not in data:
-        return
-    tex = data.pop("text/latex")
-    tex = tex if isinstance(tex, str) else "".join(tex)
-    tex = tex.strip().strip("$").replace("\\displaystyle", "").strip()
-    img = render_math(tex, display=True)
-    if img and "text/html" not in data:
-        data["text/html"] = img
+# The package ships MathJax's STIX-Web web fonts only (not its TeX fonts): MathJax is told to use them.
+_MATHJAX_FONTS = ('<script type="text/x-mathjax-config">MathJax.Hub.Config({"HTML-CSS": {availableFonts: [], '
+                  'preferredFont: null, webFont: "STIX-Web", imageFont: null}, showMathMenu: false});</script>')
 
 
 def export_html(nb, title: str, nav: str) -> str:
@@ -202,20 +123,16 @@ def export_html(nb, title: str, nav: str) -> str:
     from nbconvert import HTMLExporter
 
     nb = copy.deepcopy(nb)
-    for cell in nb.cells:
-        if cell.cell_type == "markdown":
-            cell.source = _math_to_images(cell.source)
-        for out in cell.get("outputs", []):
-            _latex_output_to_image(out)
-
     exporter = HTMLExporter(template_name="lab")
-    for trait in ("require_js_url", "mathjax_url", "jquery_url", "mermaid_js_url",
+    exporter.mathjax_url = f"assets/mathjax/MathJax.js?config={MATHJAX_CONFIG}"
+    for trait in ("require_js_url", "jquery_url", "mermaid_js_url",
                   "mermaid_layout_elk_js_url", "widget_renderer_url"):
         if exporter.has_trait(trait):
             setattr(exporter, trait, _STUB)
     if exporter.has_trait("jupyter_widgets_base_url"):
         exporter.jupyter_widgets_base_url = "assets/"
     body, _ = exporter.from_notebook_node(nb, resources={"metadata": {"name": title}})
+    body = body.replace('<script src="assets/mathjax/', _MATHJAX_FONTS + '\n<script src="assets/mathjax/', 1)
     # No page of the site may fetch anything from elsewhere.
     body = re.sub(r'<script[^>]+src="https?://[^"]*"[^>]*>\s*</script>', "", body)
     body = re.sub(r'<link[^>]+href="https?://[^"]*"[^>]*>', "", body)
@@ -251,13 +168,20 @@ def _index(rows: list[dict]) -> str:
             "<ul style=\"list-style:none;padding:0\">\n" + "\n".join(items) + "\n</ul>\n</body></html>\n")
 
 
-def build_site(outdir, notebooks=None, timeout_s: float = DEFAULT_TIMEOUT_S, log=print) -> list[dict]:
-    """Execute and export the notebooks into ``outdir``; returns one row per page for the index."""
+def _execute_one(args):
+    path, env, timeout_s = args
+    return execute_notebook(path, env, timeout_s)
+
+
+def build_site(outdir, notebooks=None, timeout_s: float = DEFAULT_TIMEOUT_S, log=print, jobs: int = 2) -> list[dict]:
+    """Execute (``jobs`` notebooks at a time) and export the notebooks into ``outdir``; one row per page."""
     import tempfile
+    from concurrent.futures import ProcessPoolExecutor
 
     out = Path(outdir)
     (out / "assets").mkdir(parents=True, exist_ok=True)
     (out / _STUB).write_text("/* the site works offline: this stands in for scripts from the network */\n")
+    _copy_mathjax(out)
     paths = [Path(p) for p in notebooks] if notebooks else sorted((ROOT / "notebooks").glob("*.ipynb"))
     missing = [str(p) for p in paths if not p.is_file()]
     if missing:
@@ -265,10 +189,11 @@ def build_site(outdir, notebooks=None, timeout_s: float = DEFAULT_TIMEOUT_S, log
     rows, executed = [], []
     with tempfile.TemporaryDirectory(prefix="kr5-site-") as state:
         env = _kernel_env(Path(state))
-        for i, path in enumerate(paths, 1):
-            log(f"[{i}/{len(paths)}] executing {path.name} ...")
-            nb, errors, seconds = execute_notebook(path, env, timeout_s)
-            executed.append((path, nb, errors, seconds))
+        log(f"executing {len(paths)} notebooks, {max(1, jobs)} at a time ...")
+        with ProcessPoolExecutor(max_workers=max(1, min(jobs, len(paths)))) as pool:
+            for path, (nb, errors, seconds) in zip(paths, pool.map(_execute_one, [(p, env, timeout_s) for p in paths])):
+                log(f"    {path.name}: ran in {seconds:.1f} s")
+                executed.append((path, nb, errors, seconds))
     pages = [(p.with_suffix(".html").name, title_of(nb) or p.stem) for p, nb, _, _ in executed]
     for k, (path, nb, errors, seconds) in enumerate(executed):
         page, title = pages[k]
@@ -289,11 +214,13 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m kr5lib.site", description=__doc__.split("\n")[0].replace("``", ""))
     p.add_argument("outdir", help="folder to write the site into (e.g. site/, which git ignores)")
     p.add_argument("--notebooks", nargs="+", metavar="NB", help="only these notebooks (default: notebooks/*.ipynb)")
+    p.add_argument("--jobs", type=int, default=2, metavar="N",
+                   help="notebooks executed at a time, each in its own kernel (default 2)")
     p.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S, metavar="S",
                    help=f"seconds a cell may run (default {DEFAULT_TIMEOUT_S:g})")
     args = p.parse_args(argv)
     try:
-        rows = build_site(args.outdir, args.notebooks, args.timeout)
+        rows = build_site(args.outdir, args.notebooks, args.timeout, jobs=args.jobs)
     except FileNotFoundError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -36,11 +36,30 @@ pytestmark = pytest.mark.browser
 
 
 
+FORMULAS = "every_formula"
+
+
+def _formula_notebook(path: Path) -> None:
+    """The markdown cells of the two chapters richest in formulas (05, 10) and their exercises, and a
+    sympy output, in one notebook (every chapter at once would take MathJax minutes in a headless browser)."""
+    import nbformat
+    from nbformat.v4 import new_code_cell, new_notebook
+
+    cells = []
+    for nb_path in [ROOT / d / f for d in ("notebooks", "solutions") for f in ("05_velocity_kinematics.ipynb", "10_dynamics.ipynb")]:
+        cells += [c for c in nbformat.read(nb_path, as_version=4).cells if c.cell_type == "markdown"]
+    for c in cells:
+        c.pop("attachments", None)
+    cells.append(new_code_cell("import sympy as sp\nt = sp.symbols('theta')\nsp.Matrix([[sp.cos(t), -sp.sin(t)], [sp.sqrt(2), t**2 / 2]])"))
+    nbformat.write(new_notebook(cells=cells), path)
+
+
 @pytest.fixture(scope="module")
 def site():
     tmp = Path(tempfile.mkdtemp(prefix="kr5-site-test-"))
     out = tmp / "site"
-    nbs = [str(ROOT / "notebooks" / f"{p}.ipynb") for p in PAGES]
+    _formula_notebook(tmp / f"{FORMULAS}.ipynb")
+    nbs = [str(ROOT / "notebooks" / f"{p}.ipynb") for p in PAGES] + [str(tmp / f"{FORMULAS}.ipynb")]
     proc = subprocess.run([sys.executable, "-m", "kr5lib.site", str(out), "--notebooks", *nbs],
                           cwd=tmp, env=notebook_env(tmp / "state"), capture_output=True, text=True, timeout=300)
     yield proc, out
@@ -128,6 +147,7 @@ def browser():
 def test_the_site_builds_every_page_and_an_index(site):
     proc, out = site
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
+    assert "without encryption" not in proc.stdout + proc.stderr
     index = (out / "index.html").read_text()
     for p in PAGES:
         assert (out / f"{p}.html").is_file()
@@ -148,12 +168,39 @@ def test_plots_are_embedded_as_images(site):
     assert len(re.findall(r'<img[^>]+src="data:image/png;base64,', text)) >= 2
 
 
-def test_equations_are_drawn_as_images(site):
+def test_mathjax_is_shipped_with_the_site(site):
     _, out = site
-    text = (out / "00_introduction.html").read_text()
-    assert 'class="kr5-math"' in text
-    visible = re.sub(r'alt="[^"]*"', "", re.sub(r"<script.*?</script>", "", text, flags=re.S))
-    assert "$$" not in visible and r"\sqrt" not in visible
+    text = (out / f"{FORMULAS}.html").read_text()
+    assert 'src="assets/mathjax/MathJax.js?config=' in text
+    assert (out / "assets" / "mathjax" / "MathJax.js").is_file()
+
+
+def test_every_formula_is_typeset_in_chromium(site, browser):
+    """No raw TeX (a backslash, $$) is left in the rendered text of any markdown cell or sympy output."""
+    _, out = site
+    browser.events.clear()
+    browser.open((out / f"{FORMULAS}.html").resolve().as_uri(), settle_s=1.0)
+    deadline = time.monotonic() + 240
+    while not browser.evaluate("!!(window.MathJax && MathJax.Hub && MathJax.Hub.queue.pending === 0 "
+                               "&& document.querySelectorAll('.MathJax').length > 0)"):
+        assert time.monotonic() < deadline, "MathJax did not finish typesetting"
+        time.sleep(0.5)
+    time.sleep(1.0)
+    found = browser.evaluate("""(function(){
+        var out = [], n = 0;
+        document.querySelectorAll('.jp-RenderedMarkdown, .jp-RenderedLatex').forEach(function(el){
+            var c = el.cloneNode(true);
+            c.querySelectorAll('code, pre, script').forEach(function(x){ x.remove(); });
+            document.body.appendChild(c); var t = c.innerText; c.remove(); n += 1;
+            var k = t.search(/\\\\|\\$\\$/);
+            if (k >= 0) out.push(t.slice(Math.max(0, k - 60), k + 60));
+        });
+        return {n: n, raw: out.slice(0, 10), typeset: document.querySelectorAll('.MathJax, .MathJax_Display').length,
+                errors: document.querySelectorAll('.MathJax_Error, [data-mjx-error], merror').length};
+    })()""")
+    assert found["n"] > 50 and found["typeset"] > 150, found
+    assert found["raw"] == [] and found["errors"] == 0, found
+    assert [p for p in browser.problems() if "network request" in p] == []
 
 
 def _views(page):
