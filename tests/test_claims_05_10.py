@@ -1,0 +1,149 @@
+"""The numbers the texts of chapters 05 and 10 state, each computed by the code that the chapter runs.
+
+Each test names the claim as the chapter words it; the text is read from the notebook so that a claim
+that is reworded or dropped fails here until this file follows.
+"""
+from pathlib import Path
+
+import nbformat
+import numpy as np
+import pytest
+
+from kr5lib import dynamics, kuka, model, trajectory, velocity
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _text(name):
+    nb = nbformat.read(ROOT / "notebooks" / name, as_version=4)
+    return "\n".join(c.source for c in nb.cells if c.cell_type == "markdown")
+
+
+CH05 = _text("05_velocity_kinematics.ipynb")
+CH10 = _text("10_dynamics.ipynb")
+
+
+def test_05_home_columns_915_and_115_mm():
+    assert "915 mm from the A1 axis, at 915 mm/s per rad/s" in CH05 and "115 mm/s per rad/s" in CH05
+    J = velocity.jacobian(kuka.HOME)
+    assert np.isclose(abs(J[1, 0]), 915.0) and np.isclose(np.linalg.norm(J[:3, 4]), 115.0)
+    assert np.allclose(J[:3, 3], 0) and np.allclose(J[:3, 5], 0)      # A4, A6: no linear part at HOME
+
+
+def test_05_central_difference_better_than_1e_5():
+    assert "better than $10^{-5}$ mm/rad" in CH05
+    rng = np.random.default_rng(5)
+    axes = rng.uniform(kuka.LIMITS[:, 0], kuka.LIMITS[:, 1], (500, 6))
+    h, J, worst = 1e-6, velocity.jacobian(axes), 0.0
+    for i in range(6):
+        step = np.zeros(6)
+        step[i] = np.degrees(h)
+        dp = (kuka.forward(axes + step)[:, :3] - kuka.forward(axes - step)[:, :3]) / (2 * h)
+        worst = max(worst, np.abs(dp - J[:, :3, i]).max())
+    assert worst < 1e-5
+
+
+def test_05_space_jacobian_differs_by_about_a_metre_per_radian():
+    assert "about a metre per radian" in CH05
+    rng = np.random.default_rng(5)
+    a = rng.uniform(kuka.LIMITS[:, 0], kuka.LIMITS[:, 1], (500, 6))[0]
+    d = np.abs(velocity.jacobian(a)[:3] - velocity.space_jacobian(a)[3:]).max()
+    assert 500 < d < 2000
+
+
+def test_05_det_e_is_cos_b():
+    assert r"\det E = \cos B" in CH05
+    for b in (0.0, 30.0, 89.0):
+        assert np.isclose(abs(np.linalg.det(velocity.abc_rate_matrix([12.0, b, -40.0]))), np.cos(np.radians(b)))
+
+
+def test_05_rho_and_the_limits_that_leave_one_zero_per_factor():
+    assert "631.5$ mm" in CH05 and "[-130°, 130°]" in CH05 and "[-15°, 158°]" in CH05
+    assert round(velocity.RHO_MM, 1) == 631.5
+    assert list(kuka.LIMITS[4]) == [-130.0, 130.0] and list(kuka.LIMITS[2]) == [-15.0, 158.0]
+    lo, hi = kuka.LIMITS[2]
+    assert not lo <= kuka.PHI_DEG + 180 <= hi and not lo <= kuka.PHI_DEG - 180 <= hi
+
+
+def test_05_zero_torque_wrenches_are_pure_forces_along_the_stated_lines():
+    assert "horizontal, along $y$, through the A1 axis at the height of the wrist" in CH05
+    for name in ("wrist", "shoulder", "elbow"):
+        pose = velocity.SINGULAR_POSES[name]
+        _, F = velocity.zero_torque_wrench(pose)
+        p, d, h = velocity.wrench_axis(F, kuka.forward(pose)[:3])
+        assert abs(h) < 1e-6
+        if name in ("wrist", "shoulder"):
+            assert np.allclose(np.abs(d), [0, 1, 0], atol=1e-9) and np.allclose(p[:2], 0, atol=1e-6)
+    wc = kuka.forward(velocity.SINGULAR_POSES["wrist"])[:3] - [115.0, 0, 0]
+    p, _, _ = velocity.wrench_axis(velocity.zero_torque_wrench(velocity.SINGULAR_POSES["wrist"])[1], kuka.forward(kuka.HOME)[:3])
+    assert np.isclose(p[2], wc[2])
+    # the elbow: along the line from the A2 axis through the wrist centre
+    pose = velocity.SINGULAR_POSES["elbow"]
+    _, F = velocity.zero_torque_wrench(pose)
+    p, d, _ = velocity.wrench_axis(F, kuka.forward(pose)[:3])
+    f = kuka.forward(pose)
+    w = f[:3] - 115.0 * kuka.abc_to_matrix(f[3:])[:, 0]
+    u = (w - [180.0, 0, 400.0]) / np.linalg.norm(w - [180.0, 0, 400.0])
+    assert np.allclose(np.abs(d), np.abs(u), atol=1e-6)
+
+
+def test_05_resolved_rate_claims():
+    assert "tens of times their top speed" in CH05 and "under a millimetre" in CH05 and "A4 turned\nby 180°" in CH05
+    s = np.array([0.0, -80.0, 85.0, 60.0, 10.0, 0.0])
+    e = np.array([8.0, -75.0, 85.0, 60.0, -10.0, 0.0])
+    pure = velocity.resolved_rate(s, kuka.forward(e), 2.0)
+    dls = velocity.resolved_rate(s, kuka.forward(e), 2.0, damping_mm=20.0)
+    assert 20 * kuka.VMAX[3] < np.abs(pure.speeds_deg_s[:, 3]).max() < 100 * kuka.VMAX[3]
+    assert np.isclose(abs(pure.axes_deg[-1, 3] - e[3]), 180.0, atol=1.0)
+    assert dls.path_error_mm.max() < 1.0
+
+
+def test_05_payload_force():
+    assert "49.05 N upward" in CH05
+    assert np.isclose(5.0 * dynamics.GRAVITY_M_S2, 49.05)
+
+
+def test_10_trapezoid_jump_and_cycloid_rate():
+    assert "M_{33} \\times 30$ deg/s² $\\approx 1.75$ N m" in CH10 and "about 33 N m/s" in CH10
+    start, end = kuka.HOME.copy(), kuka.HOME.copy()
+    start[2], end[2] = 60.0, 120.0
+    t = np.linspace(-0.3, 3.3, 3601)
+    qdd = trajectory.trapezoid(start, end, 3.0, t).qdd[:, 2]
+    assert np.isclose(np.abs(np.diff(qdd)).max(), 30.0)
+    assert round(float(dynamics.torque_jump(start, [0, 0, 30.0, 0, 0, 0])[2]), 2) == 1.75
+    p = trajectory.cycloid(start, end, 3.0, t)
+    rate = np.abs(np.diff(dynamics.torques(p.q, p.qd, p.qdd)[:, 2])).max() / (t[1] - t[0])
+    assert 32.0 < rate < 34.0
+
+
+def test_10_masses_127_kg_and_the_density():
+    assert "127 kg" in CH10 and "1340 kg/m³" in CH10
+    total = sum(mass for mass, _, _ in model.link_inertials().values())
+    assert np.isclose(total, 127.0, atol=1e-3)
+
+
+def test_10_payload_percentages_and_levers():
+    assert "+18 %" in CH10 and "+87 %" in CH10 and "tenfold" in CH10 and "1335 mm" in CH10 and "735 mm" in CH10
+    level = np.zeros(6)
+    g0, g5 = dynamics.gravity(level), dynamics.gravity(level, payload=dynamics.RATED_PAYLOAD)
+    assert round(100 * (g5[1] / g0[1] - 1)) == 18 and round(100 * (g5[2] / g0[2] - 1)) == 87
+    M0, M5 = dynamics.mass_matrix(level), dynamics.mass_matrix(level, payload=dynamics.RATED_PAYLOAD)
+    assert 9.5 < M5[4, 4] / M0[4, 4] < 11.5
+    assert np.isclose(kuka.forward(level)[0] - 180.0, 1335.0) and np.isclose(kuka.forward(level)[0] - 780.0, 735.0)
+
+
+def test_10_wrist_stiffness_about_7():
+    assert r"\approx 7$ N m/rad" in CH10
+    k = dynamics.mass_matrix(np.array([0.0, -90.0, 90.0, 0.0, 0.0, 0.0]))[4, 4] * (2 * np.pi * 5) ** 2
+    assert 6.5 < k < 7.5
+
+
+def test_10_drift_ratio_about_sixteen():
+    assert "$2^4 = 16$ times more" in CH10
+    a = [0.0, -60.0, 60.0, 30.0, 40.0, 0.0]
+    drifts = []
+    for dt in (1e-3, 2e-3):
+        sim = dynamics.simulate(a, duration_s=0.5, dt_s=dt)
+        e = np.sum(dynamics.energy(sim.axes_deg, sim.vel_deg_s), axis=0)
+        drifts.append(np.abs(e - e[0]).max())
+    assert 8 < drifts[1] / drifts[0] < 32
