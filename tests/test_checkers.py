@@ -340,7 +340,8 @@ NEAR_MISSES = {
                          "eq. 4.6 after the end": _cycloid_error(zero_after=False),
                          "peak |dq| / T": _cycloid_error(peak_factor=1.0)},
     "09.read_log": {"the pose columns": lambda text: (solution("09.read_log")(text)[0],
-                                                      np.array([r.split(",") for r in text.strip().splitlines()[1:]],
+                                                      np.array([r.split(",") for r in text.strip().splitlines()
+                                                                         if r[:1].isdigit() or r[:1] == "-"],
                                                                float)[:, 7:13])},
     "09.step_count": {"unrounded speeds": _step_count(rounding=lambda x: x),
                       "no 1 % floor": _step_count(floor1=False),
