@@ -49,16 +49,30 @@ from . import kuka, meshes, model
 __all__ = ["CELL_DIR", "WELDING_CELL_URDF", "TORCH_URDF", "TORCH_TOOL", "CLEARANCE_MM",
            "WORKPIECE", "NOZZLE", "Body", "Hit", "Cell", "CollisionError", "load", "collisions",
            "cell_urdf_text", "torch_urdf_text", "write_cell_files", "reach", "Reach", "plot_reach",
-           "format_hit", "program_tool", "program_hits", "check_program", "torch_pose", "teach"]
+           "format_hit", "program_tool", "ToolError", "TOOL_TOLERANCE_MM", "TOOL_TOLERANCE_DEG", "WIRE",
+           "WIRE_TIP", "WIRE_TIP_MM", "WIRE_TIP_DEPTH_MM", "WORK_CLEARANCE_MM", "CONTACT_MM", "program_hits", "check_program", "torch_pose", "teach"]
 
 CELL_DIR = model.MESH_DIR / "cells"
 WELDING_CELL_URDF = CELL_DIR / "welding_cell.urdf"
 TORCH_URDF = CELL_DIR / "torch.urdf"
 #: the clearance every pair of bodies must keep, mm, unless a pair says otherwise
 CLEARANCE_MM = 10.0
-#: the cell link that the torch works on, and the torch link that may come close to it
+#: the cell link that the torch works on, and the torch links that may come close to it
 WORKPIECE = "workpiece"
 NOZZLE = "nozzle"
+#: the welding wire out of the nozzle (15 mm stickout): ``wire`` up to its last WIRE_TIP_MM, and
+#: ``wire_tip``, those last mm, which end at the TCP
+WIRE = "wire"
+WIRE_TIP = "wire_tip"
+WIRE_TIP_MM = 5.0
+#: how deep the wire's tip may sink into the workpiece, mm: the TCP on the seam sinks the wire's
+#: radius (0.6 mm) at most, and a teaching or calibration error of 0.4 mm more is let through
+WIRE_TIP_DEPTH_MM = 1.0
+#: the clearance of the nozzle and the wire to the workpiece, and of the wire to every cell body, mm
+WORK_CLEARANCE_MM = 1.0
+#: two bodies nearer than this touch, mm (coal's GJK tolerance is 1e-6 m): a contact is a collision
+#: whatever clearance is asked for
+CONTACT_MM = 0.001
 
 # --- the cell, in $ROBROOT (metres): one table of primitives per link -----------------------
 # ("box", lo, hi) is an axis-aligned box between two corners; ("cyl", p0, p1, r0, r1) a cylinder
@@ -108,6 +122,7 @@ _NECK_DEG = 45.0              # the gooseneck's bend towards the flange's -z
 _NECK_TO_TIP = 0.15 * math.sqrt(2.0)   # m from the bend to the wire tip (the TCP)
 _STICKOUT = 0.015             # m of wire out of the nozzle
 _NOZZLE_LEN = 0.075           # m of nozzle before the wire
+_WIRE_R = 0.0006              # m: a wire of 1.2 mm diameter
 
 
 def _along(s):
@@ -127,7 +142,13 @@ _TORCH_PARTS = {
          0.011, 0.008),                                                  # gas nozzle (a cone)
     ]),
 }
-_TORCH_ORDER = ("torch", NOZZLE)
+_TORCH_PARTS[WIRE] = ("wire_steel", (0.80, 0.80, 0.78, 1.0), [
+    ("cyl", _along(_NECK_TO_TIP - _STICKOUT), _along(_NECK_TO_TIP - WIRE_TIP_MM / 1000.0), _WIRE_R, _WIRE_R),
+])                                                                       # the stickout behind its tip
+_TORCH_PARTS[WIRE_TIP] = ("wire_tip_steel", (0.80, 0.80, 0.78, 1.0), [
+    ("cyl", _along(_NECK_TO_TIP - WIRE_TIP_MM / 1000.0), _along(_NECK_TO_TIP), _WIRE_R, _WIRE_R),
+])                                                                       # its last WIRE_TIP_MM, ending at the TCP
+_TORCH_ORDER = ("torch", NOZZLE, WIRE, WIRE_TIP)
 
 
 def _round(x, digits=6):
@@ -439,7 +460,7 @@ def load(cell_urdf=WELDING_CELL_URDF, tool_urdf=TORCH_URDF):
 
 
 def collisions(axes_deg, times, lines=None, cell=WELDING_CELL_URDF, tool=TORCH_URDF,
-               clearance_mm=CLEARANCE_MM, work_clearance_mm=0.0):
+               clearance_mm=CLEARANCE_MM, work_clearance_mm=WORK_CLEARANCE_MM):
     """:meth:`Cell.collisions` of the cell and tool loaded by :func:`load` (files, or None)."""
     return load(cell, tool).collisions(axes_deg, times, lines, clearance_mm, work_clearance_mm)
 
@@ -621,27 +642,27 @@ class Cell:
             np.minimum.at(out[k], self._pp_pair, d)
         return out * 1000.0
 
-    def collisions(self, axes_deg, times, lines=None, clearance_mm=CLEARANCE_MM, work_clearance_mm=0.0):
-        """Every hit along sampled axes: pairs of bodies closer than their clearance.
+    def collisions(self, axes_deg, times, lines=None, clearance_mm=CLEARANCE_MM,
+                   work_clearance_mm=WORK_CLEARANCE_MM, swept=True):
+        """Every hit along a motion: pairs of bodies closer than their clearance, at or between samples.
 
         ``axes_deg`` (N, 6) are the samples of a motion (e.g. one every 12 ms), ``times`` (N,)
         their times in s and ``lines`` (N,) the program line each belongs to (anything printable,
-        e.g. ``"weld.txt:7"``; None: no lines). Checked are the pairs of :attr:`pairs`: robot and
-        tool bodies against each other when more than one joint lies between them (the tool is
-        rigid on the mounting flange), and every moving body against every body of the cell,
-        the floor included; each must keep ``clearance_mm``, except the torch's nozzle against
-        the workpiece it welds, which keeps ``work_clearance_mm`` (0: it may come close but not
-        touch). Returns a list of :class:`Hit`, one per pair and stretch of consecutive samples,
-        ordered by time; an empty list means the motion is clear.
+        e.g. ``"weld.txt:7"``; None: no lines). Checked are the pairs of :attr:`pairs` (robot
+        and tool bodies against each other when more than one joint lies between them, every
+        moving body against every body of the cell, the floor included), each with its
+        clearance (:meth:`clearances`): ``clearance_mm``, except the nozzle and the wire against
+        the workpiece and the wire against the cell, which keep ``work_clearance_mm``, and the
+        wire's tip, which may sink WIRE_TIP_DEPTH_MM into the workpiece. Two bodies that touch
+        (nearer than CONTACT_MM) collide whatever the clearance. Returns a list of :class:`Hit`,
+        one per pair and stretch of consecutive samples, ordered by time; [] means clear.
 
-        The samples are checked, not the sweep between them: at the 12 ms cycle and 2 m/s a
-        point moves 24 mm from one sample to the next, so choose the clearance above the
-        distance a body moves in a cycle (or sample finer). Each pair of pieces is first
-        tested by bounding spheres against each other (or against the fixed boxes of the
-        cell), over all samples at once with numpy, and only the pairs that may be within
-        their clearance go to coal's GJK/EPA distance: a motion spends most of its time far
-        from most obstacles, and one distance call costs about as much as the sphere test of
-        a thousand samples.
+        With ``swept`` (the default) the motion between two samples is checked too: the axes
+        move from one sample to the next on the straight line between them (the drives' fine
+        interpolation between the controller's set points), and no point of a body moves
+        farther than :meth:`_travel` bounds from the axis steps and its distances to the axes. Where two samples' distances cannot rule out a contact in between, the interval is
+        halved, again and again, down to 0.05 mm of travel (docs/cell.md states the guarantee).
+        ``swept=False`` checks the samples alone (single poses: :meth:`clear`, :meth:`touching`).
         """
         axes = _axes(axes_deg)
         N = len(axes)
@@ -650,48 +671,83 @@ class Cell:
             raise ValueError(f"times has {len(t)} values for {N} samples of axes")
         if lines is not None and len(lines) != N:
             raise ValueError(f"lines has {len(lines)} entries for {N} samples of axes")
-        clear = self._clearances(clearance_mm, work_clearance_mm)
+        clear = self.clearances(clearance_mm, work_clearance_mm)
         if N == 0 or not self._pp:
             return []
-        best = self._close(axes, clear)
+        events = self._events(axes, clear, swept)          # {(slot, pair): (distance m, fraction)}
         hits = []
-        for p in sorted({p for _, p in best}):
-            ks_p = sorted(k for k, pp in best if pp == p)
+        for p in sorted({p for _, p in events}):
+            slots = sorted(s for s, pp in events if pp == p)
             runs, start = [], 0
-            for m in range(1, len(ks_p) + 1):
-                if m == len(ks_p) or ks_p[m] != ks_p[m - 1] + 1:
-                    runs.append(ks_p[start:m])
+            for m in range(1, len(slots) + 1):
+                # consecutive samples, or a sample and the interval beside it, are one stretch
+                if m == len(slots) or not (slots[m] - slots[m - 1] == 1 or
+                                           (slots[m] - slots[m - 1] == 2 and slots[m] % 2 == 0)):
+                    runs.append(slots[start:m])
                     start = m
             a, b = self.pair_names[p]
+
+            def when(slot):
+                k, f = slot // 2, events[(slot, p)][1]
+                if slot % 2 == 0 or k + 1 >= N:
+                    return float(t[k]), k
+                return float(t[k] + f * (t[k + 1] - t[k])), (k if f < 0.5 else k + 1)
+
             for run in runs:
-                k = min(run, key=lambda s: best[(s, p)])
-                hits.append(Hit(float(t[k]), None if lines is None else lines[k], a, b,
-                                round(best[(k, p)] * 1000.0, 3), round(float(clear[p]) * 1000.0, 6),
-                                float(t[run[0]]), float(t[run[-1]])))
+                s = min(run, key=lambda q: events[(q, p)][0])
+                ts, k = when(s)
+                hits.append(Hit(ts, None if lines is None else lines[k], a, b,
+                                round(events[(s, p)][0] * 1000.0, 3), round(float(clear[p]) * 1000.0, 6),
+                                when(run[0])[0], when(run[-1])[0]))
         hits.sort(key=lambda h: (h.t_start_s, h.t_s, h.body_a, h.body_b))
         return hits
 
-    def _clearances(self, clearance_mm, work_clearance_mm):
-        """The clearance of every checked pair, m."""
+    def clearances(self, clearance_mm=CLEARANCE_MM, work_clearance_mm=WORK_CLEARANCE_MM, tip_touches=(WORKPIECE,)):
+        """The clearance of every checked pair (of :attr:`pairs`), m; negative: a depth let through.
+
+        ``tip_touches`` names the cell bodies the wire's tip may touch (and sink
+        WIRE_TIP_DEPTH_MM into): the workpiece it welds; :func:`reach`, which puts the wire's tip
+        on the table, adds the table.
+
+        >>> c = load()
+        >>> mm = dict(zip(c.pair_names, (c.clearances() * 1000).round(3).tolist()))
+        >>> mm[("nozzle", "table")], mm[("nozzle", "workpiece")], mm[("wire", "table")], mm[("wire_tip", "workpiece")]
+        (10.0, 1.0, 1.0, -1.0)
+        """
         for name, v in (("clearance_mm", clearance_mm), ("work_clearance_mm", work_clearance_mm)):
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a distance of 0 mm or more, got {v}")
-        clear = np.full(len(self.pairs), float(clearance_mm) / 1000.0)
-        for k, (a, b) in enumerate(self.pair_names):
-            if {a, b} == {NOZZLE, WORKPIECE}:
-                clear[k] = float(work_clearance_mm) / 1000.0
+        contact = CONTACT_MM / 1000.0
+        clear = np.full(len(self.pairs), max(float(clearance_mm) / 1000.0, contact))
+        work = max(float(work_clearance_mm) / 1000.0, contact)
+        for k, (a, b) in enumerate(self.pairs):
+            A, B = self.bodies[a], self.bodies[b]
+            names = {A.name, B.name}
+            in_cell = A.kind == "cell" or B.kind == "cell"
+            if WIRE_TIP in names and names & set(tip_touches) and in_cell:
+                clear[k] = -WIRE_TIP_DEPTH_MM / 1000.0
+            elif names == {NOZZLE, WORKPIECE} or (in_cell and names & {WIRE, WIRE_TIP}):
+                clear[k] = work
         return clear
 
-    def _close(self, axes, clear):
-        """{(sample, pair): least distance (m)} of the pairs closer than their clearance."""
-        N = len(axes)
-        T = self._placements(axes)
-        # bounding-sphere centres, one (N, P) array per coordinate (contiguous rows are faster)
+    def _clearances(self, clearance_mm, work_clearance_mm):
+        return self.clearances(clearance_mm, work_clearance_mm)
+
+    def _pieces_at(self, F, idx):
+        """(M, 4, 4) placements of pieces ``idx`` (M,) given link frames F (M, 8, 4, 4)."""
+        fr = self._piece_frame[idx]
+        out = self._local[idx].copy()
+        mv = fr >= 0
+        if mv.any():
+            out[mv] = F[np.flatnonzero(mv), fr[mv]] @ self._local[idx[mv]]
+        return out
+
+    def _sphere_bounds(self, T):
+        """(N, len(_pp)) a lower bound of every piece pair's distance (m), from bounding spheres
+        (and the fixed boxes of the cell's pieces), and the sphere centres (3 arrays (N, P))."""
+        N = T.shape[0]
         c = [np.einsum("npj,pj->np", T[:, :, k, :3], self._centre) + T[:, :, k, 3] for k in range(3)]
-        # which piece pairs may be within their clearance: distance < clearance + radii,
-        # compared squared, every sample at once
-        near = np.empty((N, len(self._pp)), bool)
-        reach = clear[self._pp_pair] + self._radius[self._pp_i]
+        lb = np.empty((N, len(self._pp)))
         fj = self._pp_fixed_j
         if fj.any():
             i, j = self._pp_i[fj], self._pp_j[fj]
@@ -700,25 +756,127 @@ class Cell:
                 ck = c[k][:, i]
                 g = np.maximum(np.maximum(self._wlo[j, k] - ck, ck - self._whi[j, k]), 0.0)
                 d2 += g * g
-            near[:, fj] = d2 < reach[fj] ** 2
+            lb[:, fj] = np.sqrt(d2) - self._radius[i]
         if (~fj).any():
             i, j = self._pp_i[~fj], self._pp_j[~fj]
             d2 = np.zeros((N, len(i)))
             for k in range(3):
                 g = c[k][:, i] - c[k][:, j]
                 d2 += g * g
-            near[:, ~fj] = d2 < (reach[~fj] + self._radius[j]) ** 2
-        ks, qs = np.nonzero(near)
-        d = self._distances_of(qs, T[ks, self._pp_i[qs]], T[ks, self._pp_j[qs]])
-        ps = self._pp_pair[qs]
-        close = d < clear[ps]
-        best = {}                                       # (sample, pair) -> least distance
-        for k, p, dist in zip(ks[close].tolist(), ps[close].tolist(), d[close].tolist()):
-            if dist < best.get((k, p), np.inf):
-                best[(k, p)] = dist
-        return best
+            lb[:, ~fj] = np.sqrt(d2) - self._radius[i] - self._radius[j]
+        return lb, c
 
-    def clear(self, axes_deg, clearance_mm=CLEARANCE_MM, work_clearance_mm=0.0):
+    def _travel(self, F, c, axes):
+        """How far any point of each piece may move between two samples and off the chord, m.
+
+        Returns (N-1, P): a bound of the travel of any point of a piece while the axes go from
+        sample k to k+1 on the straight line between them. The bound: a point at distance r from joint j's axis
+        moves r |dq_j| when that joint turns by dq_j, and while the joints beyond j move it by D,
+        its distance to j's axis grows by D at most; so from the last joint back, D <- D + |dq_j|
+        (r_j + D), r_j the distance of the piece's bounding sphere to axis j at sample k plus its
+        radius (the wrist's joints are evaluated first, A1 last).
+        """
+        dq = np.abs(np.diff(np.radians(axes), axis=0))     # (N-1, 6) rad
+        chord = np.zeros((len(dq), len(self._pieces)))
+        frame = self._piece_frame
+        for j in range(6, 0, -1):                          # joint j turns rows j..7 of link_frames
+            moved = frame >= j
+            if not moved.any():
+                continue
+            o = F[:-1, j, :3, 3]                           # a point on axis j, (N-1, 3)
+            u = F[:-1, j, :3, 2]                           # its direction
+            rel = np.stack([c[k][:-1][:, moved] for k in range(3)], -1) - o[:, None]
+            r = np.linalg.norm(np.cross(rel, u[:, None]), axis=-1) + self._radius[moved]
+            chord[:, moved] += dq[:, j - 1, None] * (r + chord[:, moved])
+        return chord
+
+    _RESOLUTION = 5e-5            # m: intervals are halved until a body travels less than this
+
+    def _events(self, axes, clear, swept):
+        """{(slot, pair): (least distance m, fraction)} of the pairs closer than their clearance.
+
+        A slot is 2k for sample k and 2k + 1 for the motion from sample k to k + 1 (the
+        fraction tells where in it the closest point was found).
+        """
+        N = len(axes)
+        F = model.link_frames(axes)
+        T = np.empty((N,) + self._local.shape)
+        moving = self._piece_frame >= 0
+        T[:, moving] = F[:, self._piece_frame[moving]] @ self._local[moving]
+        T[:, ~moving] = self._local[~moving]
+        lb, c = self._sphere_bounds(T)
+        cq = clear[self._pp_pair]                          # clearance of every piece pair
+        events = {}
+
+        def note(slot, q, dist, frac):
+            key = (slot, int(self._pp_pair[q]))
+            if dist < events.get(key, (np.inf,))[0]:
+                events[key] = (float(dist), float(frac))
+
+        cache = {}
+
+        def sample_distances(ks, qs):
+            """coal's distance of piece pairs qs at samples ks, each pair and sample computed once."""
+            keys = list(zip(ks.tolist(), qs.tolist()))
+            todo = [i for i, key in enumerate(keys) if key not in cache]
+            if todo:
+                kk, qq = ks[todo], qs[todo]
+                d = self._distances_of(qq, T[kk, self._pp_i[qq]], T[kk, self._pp_j[qq]])
+                for key, v in zip((keys[i] for i in todo), d.tolist()):
+                    cache[key] = v
+            return np.array([cache[key] for key in keys])
+
+        # the samples themselves
+        ks, qs = np.nonzero(lb < cq)
+        d = sample_distances(ks, qs)
+        for k, q, dist in zip(ks.tolist(), qs.tolist(), d.tolist()):
+            if dist < cq[q]:
+                note(2 * k, q, dist, 0.0)
+        if not swept or N < 2:
+            return events
+        travel = self._travel(F, c, axes)
+        i, j = self._pp_i, self._pp_j
+        D = travel[:, i] + travel[:, j]                    # (N-1, Q) travel of the two pieces
+        # the intervals the spheres cannot clear: while the two pieces travel D in all, their
+        # distance stays above (d_k + d_k+1 - D) / 2 (it falls by D s from one end and by
+        # D (1 - s) from the other at the fraction s of the way)
+        ks, qs = np.nonzero((lb[:-1] + lb[1:] - D) / 2.0 <= cq)
+        if not len(ks):
+            return events
+        da, db = sample_distances(ks, qs), sample_distances(ks + 1, qs)
+        pend = (ks, qs, np.zeros(len(ks)), np.ones(len(ks)), da, db, D[ks, qs])
+        while len(pend[0]):
+            k, q, sa, sb, da, db, Dq = pend
+            h = sb - sa
+            unsafe = (da + db - h * Dq) / 2.0 <= cq[q]
+            unsafe &= (da >= cq[q]) | (db >= cq[q])        # both ends too close: the samples tell
+            k, q, sa, sb, da, db, Dq, h = (x[unsafe] for x in (k, q, sa, sb, da, db, Dq, h))
+            fine = h * Dq <= self._RESOLUTION
+            for kk, qq, a_, b_, x, y, dd, hh in zip(*(v[fine].tolist() for v in (k, q, sa, sb, da, db, Dq, h))):
+                # travel below the resolution and still not clear: a hit, at the bound
+                note(2 * kk + 1, qq, min((x + y - hh * dd) / 2.0, x, y), (a_ + b_) / 2.0)
+            k, q, sa, sb, da, db, Dq = (x[~fine] for x in (k, q, sa, sb, da, db, Dq))
+            if not len(k):
+                break
+            sm = (sa + sb) / 2.0
+            qm = axes[k] + sm[:, None] * (axes[k + 1] - axes[k])
+            Fm = model.link_frames(qm)
+            dm = self._distances_of(q, self._pieces_at(Fm, i[q]), self._pieces_at(Fm, j[q]))
+            bad = dm < cq[q]
+            for kk, qq, s_, dist in zip(k[bad].tolist(), q[bad].tolist(), sm[bad].tolist(), dm[bad].tolist()):
+                note(2 * kk + 1, qq, dist, s_)
+            ok = ~bad                                      # a hit found needs no finer look
+            k, q, sa, sb, da, db, Dq, sm, dm = (x[ok] for x in (k, q, sa, sb, da, db, Dq, sm, dm))
+            pend = (np.concatenate([k, k]), np.concatenate([q, q]), np.concatenate([sa, sm]),
+                    np.concatenate([sm, sb]), np.concatenate([da, dm]), np.concatenate([dm, db]),
+                    np.concatenate([Dq, Dq]))
+        return events
+
+    def _close(self, axes, clear):
+        """{(sample, pair): least distance (m)} of the pairs closer than their clearance at the samples."""
+        return {(s // 2, p): d for (s, p), (d, _) in self._events(axes, clear, False).items()}
+
+    def clear(self, axes_deg, clearance_mm=CLEARANCE_MM, work_clearance_mm=WORK_CLEARANCE_MM, tip_touches=(WORKPIECE,)):
         """``(N,)`` bool: True for the samples where every checked pair keeps its clearance.
 
         >>> load().clear([[0, -90, 90, 0, 0, 0], [0, -180, -15, 0, 0, 0]]).tolist()
@@ -727,18 +885,18 @@ class Cell:
         axes = _axes(axes_deg)
         ok = np.ones(len(axes), bool)
         if len(axes) and self._pp:
-            for k, _ in self._close(axes, self._clearances(clearance_mm, work_clearance_mm)):
+            for k, _ in self._close(axes, self.clearances(clearance_mm, work_clearance_mm, tip_touches)):
                 ok[k] = False
         return ok
 
-    def check(self, axes_deg, times, lines=None, clearance_mm=CLEARANCE_MM, work_clearance_mm=0.0):
+    def check(self, axes_deg, times, lines=None, clearance_mm=CLEARANCE_MM, work_clearance_mm=WORK_CLEARANCE_MM):
         """:meth:`collisions`, raising :class:`CollisionError` (led by the first hit) if any."""
         hits = self.collisions(axes_deg, times, lines, clearance_mm, work_clearance_mm)
         if hits:
             more = f" (and {len(hits) - 1} more)" if len(hits) > 1 else ""
             raise CollisionError(format_hit(hits[0]) + more, hits)
 
-    def touching(self, axes_deg, clearance_mm=CLEARANCE_MM, work_clearance_mm=0.0):
+    def touching(self, axes_deg, clearance_mm=CLEARANCE_MM, work_clearance_mm=WORK_CLEARANCE_MM):
         """The names of the bodies closer to another than their clearance at one pose, as a set:
         what a view colours.
 
@@ -805,47 +963,104 @@ class Cell:
 # --- checking a planned program -------------------------------------------------------------
 # The one check that generate and replay (python -m kr5lib.krl) run on the plan of a program.
 
-_TOOL_TOL = 1e-3          # mm and deg: a program's $TOOL within this of TORCH_TOOL selects the torch
+#: a program's $TOOL this close to the torch's (TORCH_TOOL) is the torch, calibrated: mm (the TCP's
+#: position) and deg (the angle of the rotation between the two frames)
+TOOL_TOLERANCE_MM = 2.0
+TOOL_TOLERANCE_DEG = 1.0
 
 
-def program_tool(motions, tool="auto"):
-    """The tool URDF mounted for the check of a program's ``motions`` (:mod:`kr5lib.motion`).
+class ToolError(ValueError):
+    """A program whose $TOOL is no known tool, checked without saying which tool is mounted."""
 
-    The rule: ``tool`` "auto" mounts the torch (:data:`TORCH_URDF`) when some motion of the
-    program selects the torch's $TOOL (:data:`TORCH_TOOL`, within 0.001 mm and deg), since a
-    program that uses the torch's TCP carries the torch all the way; otherwise the bare flange
-    (None). "torch" and "flange" say so explicitly, and any other text is a tool URDF's path.
+    def __init__(self, message, where=None):
+        self.message, self.where = message, where
+        super().__init__(f"{where}: {message}" if where is not None else message)
+
+
+def _tool_offset(tool, reference):
+    """(mm, deg) between two $TOOL frames: the distance of their origins and the rotation angle."""
+    a, b = kuka.frame_matrix(tuple(tool), "tool"), kuka.frame_matrix(tuple(reference), "tool")
+    a = np.eye(4) if a is None else a
+    b = np.eye(4) if b is None else b
+    cos = (np.trace(a[:3, :3].T @ b[:3, :3]) - 1.0) / 2.0
+    return float(np.linalg.norm(a[:3, 3] - b[:3, 3])), math.degrees(math.acos(max(-1.0, min(1.0, cos))))
+
+
+def _known_tool(tool):
+    """"torch", "flange" (no tool data: the flange's own frame) or None for a $TOOL."""
+    for name, ref in (("torch", TORCH_TOOL), ("flange", (0.0,) * 6)):
+        mm, deg = _tool_offset(tool, ref)
+        if mm <= TOOL_TOLERANCE_MM and deg <= TOOL_TOLERANCE_DEG:
+            return name
+    return None
+
+
+def program_tool(motions, tool=None, cell_urdf=None):
+    """The tool URDF mounted for the check of a program's ``motions`` (:mod:`kr5lib.motion`), None for the bare flange.
+
+    The tool is stated, never guessed from a TCP far from a known one:
+
+    * ``tool`` "torch" (:data:`TORCH_URDF`), "flange" (None) or a tool URDF's path: that tool,
+      whatever the program's $TOOL says (the check is of what is mounted, the program's TCP
+      only says where its poses are);
+    * ``tool`` None (not stated; "auto" is the same): every $TOOL of the program must be a known
+      tool, the welding torch (:data:`TORCH_TOOL`, within TOOL_TOLERANCE_MM and
+      TOOL_TOLERANCE_DEG: a calibrated torch) or the flange (no tool data, $TOOL zero, within the
+      same tolerance). A program that selects the torch is checked with the torch all the way.
+      A program with no tool data is checked with the torch when a cell is given
+      (``cell_urdf``): the cell is where the torch works, and the torch only adds bodies to the
+      flange, so a motion clear with it is clear with the bare flange; without a cell, with the
+      bare flange (the robot alone). Any other $TOOL raises :class:`ToolError` at its FILE:LINE
+      when a cell is given (say ``--tool``), and is checked with the bare flange without a cell.
 
     >>> from kr5lib import motion
     >>> home = [0, -90, 90, 0, 0, 0]
     >>> program_tool([motion.Ptp(home, 50)]) is None
     True
-    >>> program_tool([motion.Ptp(home, 50, tool=TORCH_TOOL)]).name
+    >>> program_tool([motion.Ptp(home, 50)], cell_urdf=WELDING_CELL_URDF).name
     'torch.urdf'
+    >>> program_tool([motion.Ptp(home, 50, tool=(350.5, 0, -150, 0, 45, 0))]).name
+    'torch.urdf'
+    >>> program_tool([motion.Ptp(home, 50, tool=(0, 0, 200, 0, 0, 0), where="grip.txt:2")], None, WELDING_CELL_URDF)
+    Traceback (most recent call last):
+    ...
+    kr5lib.cell.ToolError: grip.txt:2: the program's $TOOL {X 0, Y 0, Z 200, A 0, B 0, C 0} is no known tool (the torch's $TOOL is 350 0 -150 0 45 0, within 2 mm and 1 deg; the flange's 0 0 0 0 0 0): say which tool is mounted, --tool torch|flange|TOOL.urdf
     """
-    if tool == "flange":
-        return None
-    if tool == "torch":
-        return TORCH_URDF
-    if tool != "auto":
+    if tool in ("torch", "flange"):
+        return TORCH_URDF if tool == "torch" else None
+    if tool not in (None, "auto"):
         return Path(tool)
+    seen = set()
     for m in motions:
         t = getattr(m, "tool", None)
-        if t is not None and np.allclose(np.asarray(t, float), TORCH_TOOL, rtol=0.0, atol=_TOOL_TOL):
-            return TORCH_URDF
+        if t is None:
+            continue
+        known = _known_tool(t)
+        if known is None:
+            if cell_urdf is None:
+                return None
+            mm, deg = _tool_offset(t, TORCH_TOOL)
+            frame = ", ".join(f"{k} {v:g}" for k, v in zip("XYZABC", np.round(np.asarray(t, float), 6) + 0.0))
+            raise ToolError(f"the program's $TOOL {{{frame}}} is no known tool (the torch's $TOOL is "
+                            f"{' '.join(f'{v:g}' for v in TORCH_TOOL)}, within {TOOL_TOLERANCE_MM:g} mm and "
+                            f"{TOOL_TOLERANCE_DEG:g} deg; the flange's 0 0 0 0 0 0): say which tool is mounted, "
+                            f"--tool torch|flange|TOOL.urdf", getattr(m, "where", None))
+        seen.add(known)
+    if "torch" in seen or cell_urdf is not None:
+        return TORCH_URDF
     return None
 
 
-def program_hits(samples, motions, cell_urdf=None, tool="auto", clearance_mm=CLEARANCE_MM,
-                 work_clearance_mm=0.0):
-    """Every :class:`Hit` of a planned program: its samples against the cell, the floor and itself.
+def program_hits(samples, motions, cell_urdf=None, tool=None, clearance_mm=CLEARANCE_MM,
+                 work_clearance_mm=WORK_CLEARANCE_MM):
+    """Every :class:`Hit` of a planned program: its motion against the cell, the floor and itself.
 
     ``samples`` is the :class:`kr5lib.motion.Samples` that :class:`kr5lib.motion.Controller`
-    planned from ``motions``; every sample is checked (one every 12 ms) with
-    :meth:`Cell.collisions`. ``cell_urdf`` None is the floor alone: self-collision and the
-    floor are always checked. ``tool`` is chosen by :func:`program_tool`. A hit's ``line`` is
-    the ``where`` (FILE:LINE) of the motion being executed at its closest sample; after the
-    last motion it is that motion's.
+    planned from ``motions``; the motion is checked at and between its samples (one every
+    12 ms) with :meth:`Cell.collisions`. ``cell_urdf`` None is the floor alone: self-collision
+    and the floor are always checked. ``tool`` is chosen by :func:`program_tool`. A hit's
+    ``line`` is the ``where`` (FILE:LINE) of the motion being executed at (or nearest to) its
+    closest point; after the last motion it is that motion's.
 
     >>> from kr5lib import motion
     >>> m = [motion.Ptp([0, -90, 90, 0, 0, 0], 50, where="demo.txt:1"),
@@ -854,19 +1069,20 @@ def program_hits(samples, motions, cell_urdf=None, tool="auto", clearance_mm=CLE
     >>> hits[0].line, hits[0].body_b
     ('demo.txt:2', 'floor')
     """
-    c = load(cell_urdf, program_tool(motions, tool))
+    c = load(cell_urdf, program_tool(motions, tool, cell_urdf))
     wheres = [getattr(m, "where", None) for m in motions]
     last = wheres[-1] if wheres else None
     lines = [wheres[i] if i >= 0 else last for i in np.asarray(samples.index).tolist()]
     return c.collisions(samples.axes, samples.t, lines, clearance_mm, work_clearance_mm)
 
 
-def check_program(samples, motions, cell_urdf=None, tool="auto", clearance_mm=CLEARANCE_MM,
-                  work_clearance_mm=0.0):
+def check_program(samples, motions, cell_urdf=None, tool=None, clearance_mm=CLEARANCE_MM,
+                  work_clearance_mm=WORK_CLEARANCE_MM):
     """:func:`program_hits`, raising :class:`CollisionError` led by the first hit if there is one.
 
     The message is ``FILE:LINE: at t = ... s BODY and BODY overlap by ... mm (...)`` and
-    ``hits`` lists every hit; the error's ``where`` is the first hit's line.
+    ``hits`` lists every hit; the error's ``where`` is the first hit's line. A $TOOL that is no
+    known tool, checked in a cell without ``tool``, raises :class:`ToolError` (FILE:LINE).
     """
     hits = program_hits(samples, motions, cell_urdf, tool, clearance_mm, work_clearance_mm)
     if hits:
@@ -968,7 +1184,8 @@ def reach(abc_deg=(0.0, 90.0, 0.0), spacing_mm=50.0, height_mm=0.0, cell=None, t
                 where.append((iy, ix))
     if found:
         found = np.array(found)
-        ok = c.clear(found, clearance_mm) if collide else np.ones(len(found), bool)
+        # the wire's tip is put on the table: it may touch the table as it touches the workpiece
+        ok = c.clear(found, clearance_mm, tip_touches=(WORKPIECE, "table")) if collide else np.ones(len(found), bool)
         S, T = kuka.status_turn(found)
         for (iy, ix), s_, t_, good in zip(where, S, T, ok):
             if good:

@@ -139,7 +139,9 @@ def welding_pose(y_mm, z_mm=cell.PLATE_TOP_Z * 1000, back_mm=0.0):
 
 def test_home_and_a_welding_pose_are_clear(welding):
     axes = np.stack([kuka.HOME, tcp_axes(welding_pose(-80))])
-    assert welding.collisions(axes, [0.0, 1.0]) == []
+    # two poses, not a motion between them: the samples alone
+    assert welding.collisions(axes, [0.0, 1.0], swept=False) == []
+    assert welding.clear(axes).tolist() == [True, True]
 
 
 def test_a_folded_arm_hits_itself_without_a_tool():
@@ -185,10 +187,13 @@ def test_a_torch_driven_into_a_clamp_is_found_and_accepted_once_the_clamp_is_mov
     t = np.arange(len(axes)) * CYCLE
     lines = [7] * 84 + [8] * (len(axes) - 84)
     hits = welding.collisions(axes, t, lines)
-    # one stretch, into the clamp and out again: deepest (15 mm: the wire tip 440 mm up, 15 mm
-    # of wire, the clamp post's top at 470 mm) at the turn, the end of line 7 near t = 1 s
-    assert [(h.body_a, h.body_b) for h in hits] == [("nozzle", "fixture")]
-    h = hits[0]
+    # one stretch each, into the clamp and out again: the nozzle deepest (15 mm: the wire tip 440
+    # mm up, 15 mm of wire, the clamp post's top at 470 mm) at the turn, the end of line 7 near
+    # t = 1 s; the wire goes in before it
+    assert sorted((h.body_a, h.body_b) for h in hits) == [("nozzle", "fixture"), ("wire", "fixture"),
+                                                          ("wire_tip", "fixture")]
+    h = next(h for h in hits if h.body_a == "nozzle")
+    assert min(hits, key=lambda h: h.t_start_s).body_a == "wire_tip"
     assert h.t_s == pytest.approx(1.0, abs=CYCLE) and h.line == 7
     assert h.distance_mm == pytest.approx(-15.0, abs=0.5)
     assert h.t_start_s < 1.0 < h.t_end_s
@@ -204,8 +209,24 @@ def test_the_nozzle_may_come_close_to_the_workpiece_but_not_the_table(welding):
     assert 0.0 < gap < cell.CLEARANCE_MM                     # a fillet weld: the nozzle is close
     assert welding.collisions(axes, [0.0]) == []
     hits = welding.collisions(axes, [0.0], work_clearance_mm=gap + 0.5)
-    assert [(h.body_a, h.body_b) for h in hits] == [("nozzle", "workpiece")]
-    assert hits[0].distance_mm == pytest.approx(gap, abs=1e-3)
+    assert ("nozzle", "workpiece") in [(h.body_a, h.body_b) for h in hits]
+    h = next(h for h in hits if (h.body_a, h.body_b) == ("nozzle", "workpiece"))
+    assert h.distance_mm == pytest.approx(gap, abs=1e-3) and h.clearance_mm == pytest.approx(gap + 0.5)
+
+
+def test_a_contact_at_0_mm_is_a_collision_whatever_the_clearance(welding):
+    # the nozzle's side laid on the top of the web (z 510): its collision cylinder, radius 11 mm,
+    # 11 mm below the wire, which stays 10 mm above the web
+    axes = tcp_axes([1150, -30, 521, -90, 0, 180], near=[-19, -46, 66, 42, 89, 63])
+    d = dict(zip(welding.pair_names, welding.distances([axes])[0]))
+    assert abs(d[("nozzle", "workpiece")]) < 1e-6 and d[("wire", "workpiece")] > 9.0
+    for work in (0.0, 1.0):
+        hits = welding.collisions([axes], [0.0], work_clearance_mm=work)
+        assert [(h.body_a, h.body_b) for h in hits] == [("nozzle", "workpiece")]
+        assert hits[0].clearance_mm == pytest.approx(max(work, cell.CONTACT_MM))
+    # 0.01 mm above the web, with no clearance asked, is clear
+    lifted = tcp_axes([1150, -30, 521.01, -90, 0, 180], near=axes)
+    assert welding.collisions([lifted], [0.0], work_clearance_mm=0.0) == []
 
 
 @pytest.mark.parametrize("seed, target", [
@@ -220,9 +241,10 @@ def test_the_broad_phase_misses_nothing(welding, seed, target):
     axes = ptp(a0, target, 0.6)
     t = np.arange(len(axes)) * CYCLE
     d = welding.distances(axes)
-    expected = {(k, welding.pair_names[p]) for k, p in zip(*np.nonzero(d < cell.CLEARANCE_MM))}
+    clear = welding.clearances() * 1000.0
+    expected = {(k, welding.pair_names[p]) for k, p in zip(*np.nonzero(d < clear))}
     got = set()
-    for h in welding.collisions(axes, t):
+    for h in welding.collisions(axes, t, swept=False):
         ks = np.flatnonzero((t >= h.t_start_s - 1e-9) & (t <= h.t_end_s + 1e-9))
         got |= {(int(k), (h.body_a, h.body_b)) for k in ks}
         k = int(np.argmin(np.abs(t - h.t_s)))
@@ -267,7 +289,7 @@ def test_every_reported_status_and_turn_puts_the_tcp_on_the_point_clear_of_the_c
                 pose = [coarse.x_mm[ix], coarse.y_mm[iy], coarse.z_mm, *coarse.abc_deg]
                 axes = kuka.inverse(pose, status=s, turn=t, tool=TOOL)[0]
                 assert kuka.status_turn(axes) == (s, t)
-                assert welding.clear([axes])[0]
+                assert welding.clear([axes], tip_touches=("workpiece", "table"))[0]
                 assert coarse.reached[iy, ix, s]
                 checked += 1
     assert checked > 20
@@ -309,11 +331,11 @@ def test_plot_reach_draws_one_panel_per_status(coarse):
 
 def test_visuals_are_the_committed_meshes_in_their_colours(welding):
     vis = welding.visuals()
-    assert sorted(v[0] for v in vis) == ["fixture", "floor", NOZZLE, "table", "torch", "workpiece"]
+    assert sorted(v[0] for v in vis) == ["fixture", "floor", NOZZLE, "table", "torch", "wire", "wire_tip", "workpiece"]
     for name, path, rgba, frame, T in vis:
         assert path.endswith(f"cells/{name}.stl") and (cell.CELL_DIR / f"{name}.stl").is_file()
         assert np.allclose(rgba, dict(cell._CELL_PARTS, **cell._TORCH_PARTS)[name][1], atol=1e-6)
-        assert frame == (7 if name in ("torch", NOZZLE) else -1)
+        assert frame == (7 if name in ("torch", NOZZLE, "wire", "wire_tip") else -1)
     moved = dict((v[0], v[4]) for v in welding.moved("table", (0, 0, -100)).visuals())
     assert moved["table"][:3, 3] == pytest.approx([0, 0, -0.1]) and moved["fixture"][:3, 3] == pytest.approx([0, 0, 0])
 

@@ -1,24 +1,30 @@
 """Command line: generate KRL from an input file, or replay a KRL program into an RSI-like log.
 
     python -m kr5lib.krl generate INPUT -o DIR [--name NAME] [--cycloid loop|points] [--controller krc2|krc4]
-                                         [--cell CELL.urdf] [--tool auto|torch|flange|TOOL.urdf]
+                                         [--cell CELL.urdf] [--tool torch|flange|TOOL.urdf]
     python -m kr5lib.krl replay DIR/NAME.src -o LOG.csv [--controller krc2|krc4] [--cell CELL.urdf] [--tool ...]
 
 A bad input prints one line ``FILE:LINE: what is wrong`` and exits with status 1; nothing is
 written then, and files from an earlier run stay as they were.
 
-Both commands check every 12 ms sample of the planned program for collisions with
-:func:`kr5lib.cell.check_program` (one check for both, so that they agree): the robot's links
-against each other and robot and tool against the floor, always, and against the bodies of the
-work cell given with ``--cell``. A hit is an error like any other: ``FILE:LINE: at t = ... s
-BODY and BODY overlap by ... mm (clearance ...)``, the line of the motion that collides, and
-nothing is written. The replay refuses it too, rather than writing the log with a warning: a log
-is what the robot would do, and generate and replay then accept and refuse the same programs.
-The tool mounted for the check (``--tool``): ``auto`` (the default) the welding torch of
-``meshes/cells/torch.urdf`` when the program selects its $TOOL (kr5lib.cell.TORCH_TOOL, e.g.
-``TOOL FRAME 350 0 -150 0 45 0``), else the bare flange; ``torch`` or ``flange`` force it; any
-other value is a tool URDF. pinocchio and coal are imported only for the check, after the
-input has been read and planned.
+Both commands check the planned program for collisions with :func:`kr5lib.cell.check_program`
+(one check for both, so that they agree): the robot's links against each other and robot and
+tool against the floor, always, and against the bodies of the work cell given with ``--cell``,
+at every 12 ms sample and between the samples (docs/cell.md states what the check guarantees).
+A hit is an error like any other: ``FILE:LINE: at t = ... s BODY and BODY overlap by ... mm
+(clearance ...)``, the line of the motion that collides, and nothing is written. The replay
+refuses it too, rather than writing the log with a warning: a log is what the robot would do,
+and generate and replay then accept and refuse the same programs.
+
+The tool mounted for the check is stated, never guessed (kr5lib.cell.program_tool): ``--tool
+torch`` (the welding torch of ``meshes/cells/torch.urdf``), ``--tool flange`` (nothing on the
+flange) or ``--tool TOOL.urdf``. Without ``--tool``, a program whose $TOOL is the torch's
+(kr5lib.cell.TORCH_TOOL, ``TOOL FRAME 350 0 -150 0 45 0``, within 2 mm and 1 deg: a calibrated
+torch) is checked with the torch; a program with no tool data is checked with the torch in a
+cell (the stricter check: it holds for the bare flange too) and with the bare flange without
+one; any other $TOOL is refused in a cell, at its FILE:LINE, until ``--tool`` says what is
+mounted. pinocchio and coal are imported only for the check, after the input has been read and
+planned.
 """
 from __future__ import annotations
 
@@ -57,16 +63,18 @@ def _check_options(p):
     p.add_argument("--cell", default=None, metavar="CELL.urdf",
                    help="check the program against this work cell (e.g. meshes/cells/welding_cell.urdf); "
                         "self-collision and the floor are checked always")
-    p.add_argument("--tool", default="auto", metavar="auto|torch|flange|TOOL.urdf",
-                   help="the tool on the flange for the check; auto (default): the welding torch when the "
-                        "program selects its $TOOL (350 0 -150 0 45 0), else the bare flange")
+    p.add_argument("--tool", default=None, metavar="torch|flange|TOOL.urdf",
+                   help="the tool mounted on the flange for the check: the welding torch, nothing, or a tool "
+                        "URDF; required in a cell when the program's $TOOL is neither the torch's "
+                        "(350 0 -150 0 45 0, within 2 mm and 1 deg) nor the flange's; without it a program "
+                        "with no tool data is checked with the torch in a cell, the bare flange without one")
 
 
 def _cell_path(args):
     if args.cell is not None and not os.path.isfile(args.cell):
         raise OSError(2, "no such URDF file (--cell)", args.cell)
-    if args.tool not in ("auto", "torch", "flange") and not os.path.isfile(args.tool):
-        raise OSError(2, "no such URDF file (--tool auto|torch|flange or a URDF)", args.tool)
+    if args.tool not in (None, "torch", "flange") and not os.path.isfile(args.tool):
+        raise OSError(2, "no such URDF file (--tool torch|flange or a URDF)", args.tool)
     return args.cell
 
 

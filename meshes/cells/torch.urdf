@@ -5,6 +5,8 @@
 <robot name="welding_torch">
   <material name="torch_black"><color rgba="0.1 0.1 0.11 1"/></material>
   <material name="copper"><color rgba="0.78 0.45 0.2 1"/></material>
+  <material name="wire_steel"><color rgba="0.8 0.8 0.78 1"/></material>
+  <material name="wire_tip_steel"><color rgba="0.8 0.8 0.78 1"/></material>
   <link name="flange"/>
   <link name="torch">
     <visual>
@@ -36,6 +38,28 @@
       <geometry><cylinder radius="0.011" length="0.075"/></geometry>
     </collision>
   </link>
+  <link name="wire">
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="wire.stl"/></geometry>
+      <material name="wire_steel"/>
+    </visual>
+    <collision>
+      <origin xyz="0.342928932188 0 -0.142928932188" rpy="0 2.356194490192 0"/>
+      <geometry><cylinder radius="0.0006" length="0.01"/></geometry>
+    </collision>
+  </link>
+  <link name="wire_tip">
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="wire_tip.stl"/></geometry>
+      <material name="wire_tip_steel"/>
+    </visual>
+    <collision>
+      <origin xyz="0.348232233047 0 -0.148232233047" rpy="0 2.356194490192 0"/>
+      <geometry><cylinder radius="0.0006" length="0.005"/></geometry>
+    </collision>
+  </link>
   <joint name="torch_joint" type="fixed">
     <parent link="flange"/>
     <child link="torch"/>
@@ -44,6 +68,16 @@
   <joint name="nozzle_joint" type="fixed">
     <parent link="flange"/>
     <child link="nozzle"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+  </joint>
+  <joint name="wire_joint" type="fixed">
+    <parent link="flange"/>
+    <child link="wire"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+  </joint>
+  <joint name="wire_tip_joint" type="fixed">
+    <parent link="flange"/>
+    <child link="wire_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
   </joint>
   <link name="tcp"/>
