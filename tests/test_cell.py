@@ -360,3 +360,74 @@ def test_a_moved_body_takes_its_frames_along_and_leaves_the_others(welding):
     assert moved.frame_pose("table_corner") == pytest.approx(welding.frame_pose("table_corner"))
     # and the original is untouched
     assert welding.frame_pose("seam_end")[:3] == pytest.approx([1146, 10, 410])
+
+
+# --- between the samples -------------------------------------------------------------------
+
+def thin_plate_cell(tmp_path, thickness_mm, centre_m):
+    """A cell of one plate across the robot's front, 100 x 100 mm about ``centre_m`` in x and z,
+    thickness_mm thick about y = 0."""
+    x, z = centre_m
+    urdf = tmp_path / "plate.urdf"
+    urdf.write_text(f'<?xml version="1.0"?><robot name="c"><link name="plate"><collision><origin xyz="{x} 0 {z}" '
+                    f'rpy="0 0 0"/><geometry><box size="0.1 {thickness_mm / 1000.0} 0.1"/></geometry></collision>'
+                    '</link></robot>')
+    return cell.Cell(urdf, None)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_plate_thinner_than_one_cycle_of_travel_is_not_slipped_through(tmp_path, seed):
+    """A1 turns the wrist through a 2 mm plate: the wrist travels far more than 2 mm plus its own
+    width from one sample to the next, so that both samples are clear of the plate. The samples
+    alone miss it; the check between them finds it, where a fine interpolation of the same
+    motion does, and never where it does not."""
+    from kr5lib import model
+    rng = np.random.default_rng(seed)
+    for _ in range(20):                  # a posture whose wrist passes the plate with nothing else near it
+        q = np.r_[0.0, rng.uniform(-100, -60), rng.uniform(60, 120), rng.uniform(-30, 30), rng.uniform(-60, 60), 0.0]
+        wrist = model.link_frames(q)[5, :3, 3]                 # the wrist's frame at A1 = 0, on y = 0
+        c = thin_plate_cell(tmp_path, 2.0, (wrist[0], wrist[2]))
+        step = rng.uniform(12.0, 16.0)   # deg of A1 in one cycle: 1000 to 1300 deg/s, far above A1's speed
+        a, b = q - [step / 2, 0, 0, 0, 0, 0], q + [step / 2, 0, 0, 0, 0, 0]
+        if c.clear([a, b], clearance_mm=1.0).all():
+            break
+    assert c.clear([a, b], clearance_mm=1.0).all()
+    assert np.linalg.norm(model.link_frames(b)[5, :3, 3] - model.link_frames(a)[5, :3, 3]) > 0.1   # m
+    assert c.collisions([a, b], [0.0, 0.012], clearance_mm=1.0, swept=False) == []
+    hits = c.collisions([a, b], [0.0, 0.012], clearance_mm=1.0)
+    fine = np.linspace(a, b, 2001)                          # the same motion every 0.007 deg of A1
+    d = c.distances(fine)
+    truth = {c.pair_names[p] for p in np.flatnonzero((d < 1.0).any(axis=0))}
+    assert ("wrist", "plate") in truth and {(h.body_a, h.body_b) for h in hits} == truth
+    for h in hits:
+        k = c.pair_names.index((h.body_a, h.body_b))
+        inside = np.flatnonzero(d[:, k] < 1.0) * 0.012 / 2000
+        assert inside[0] - 1e-4 <= h.t_s <= inside[-1] + 1e-4      # found where it is
+        assert d[:, k].min() - 0.05 <= h.distance_mm < 1.0
+
+
+def test_the_check_between_samples_finds_what_a_fine_interpolation_finds(welding):
+    """Random pairs of samples a cycle apart near the table: a pair of bodies is reported
+    between them if and only if a fine linear interpolation finds it within its clearance
+    (to the check's resolution of 0.05 mm of travel)."""
+    rng = np.random.default_rng(7)
+    clear = welding.clearances() * 1000.0
+    checked = found = 0
+    while checked < 25:
+        q = tcp_axes([rng.uniform(900, 1300), rng.uniform(-300, 300), rng.uniform(420, 520), 0, 90, 0])
+        dq = rng.normal(0, 1.5, 6)
+        a, b = q - dq, q + dq
+        if not welding.clear([a, b]).all():
+            continue
+        checked += 1
+        hits = welding.collisions([a, b], [0.0, 0.012])
+        d = welding.distances(np.linspace(a, b, 401))
+        margin = d - clear                                     # < 0: within the clearance
+        for p, name in enumerate(welding.pair_names):
+            reported = any((h.body_a, h.body_b) == name for h in hits)
+            if margin[:, p].min() < 0:
+                assert reported, (name, margin[:, p].min())
+            elif margin[:, p].min() > 0.1:
+                assert not reported, name
+        found += bool(hits)
+    assert found > 0

@@ -316,3 +316,43 @@ def test_cli_start_imports_no_collision_library(tmp_path):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path,
                        env=None, check=True)
     assert r.stdout.split() == ["1", "False", "False"], r.stderr
+
+
+# 18 PTPs at 100 % across the web of the workpiece (8 mm thick, x 1146 .. 1154, top at z 510),
+# the wire pointing down and its tip 3 mm below the web's top where it crosses, at 1.6 m/s: 19 mm
+# from one 12 ms sample to the next, and the WAIT puts every crossing half-way between two samples
+NEAR, FAR = "5.9567 -93.4298 111.4009 -9.1495 27.4832 12.3512", "4.2453 -63.3252 75.5827 -5.5236 32.9429 7.6444"
+ACROSS_THE_WEB = ("HOME AXIS 0 -90 90 0 0 0\nTOOL FRAME 350 0 -150 0 45 0\n"
+                  f"TRAP AXIS {NEAR} 30\nWAIT SEC 0.0069\n"
+                  + "".join(f"TRAP AXIS {FAR if k % 2 == 0 else NEAR} 100\n" for k in range(18)))
+
+
+def test_eighteen_fast_ptps_across_the_web_collide_between_the_samples(tmp_path, capsys, monkeypatch):
+    path = tmp_path / "across.txt"
+    path.write_text(ACROSS_THE_WEB)
+    s = read_input(path).plan()
+    c = cell.load(CELL, cell.TORCH_URDF)
+    # at the 12 ms samples the wire is always beside the web: the samples alone let it through
+    assert c.collisions(s.axes, s.t, s.line, swept=False) == []
+    # every 0.5 ms, the same profile (the controller model planned at a finer cycle) puts the
+    # wire's tip 3 mm into the web, 2 mm deeper than its tip may go, once in each PTP
+    from kr5lib import motion
+    monkeypatch.setattr(motion, "IPO_CYCLE_S", 0.0005)
+    dense = read_input(path).plan()
+    monkeypatch.undo()
+    assert np.allclose(dense.axes[::24][:len(s.t)], s.axes[:len(dense.axes[::24])], atol=1e-9)
+    truth = c.collisions(dense.axes, dense.t, dense.line, swept=False)
+    assert len(truth) == 18 and {(h.body_a, h.body_b) for h in truth} == {("wire_tip", "workpiece")}
+    assert all(-3.1 < h.distance_mm < -2.9 for h in truth) and sorted({h.line for h in truth}) == list(range(5, 23))
+    tcp = kuka.forward(s.axes, tool=cell.TORCH_TOOL)
+    step = np.linalg.norm(np.diff(tcp[:, :3], axis=0), axis=1)
+    assert step.max() > 18.0                        # mm per cycle: more than twice the web's 8 mm
+    # the check between the samples finds each of them, at its time within a cycle
+    swept = c.collisions(s.axes, s.t, s.line)
+    assert [(h.body_a, h.body_b, h.line) for h in swept] == [(h.body_a, h.body_b, h.line) for h in truth]
+    for a, b in zip(swept, truth):
+        assert abs(a.t_s - b.t_s) < 0.012 and a.distance_mm < -2.5
+    # and generate and replay refuse the program with the two bodies and that time
+    g, r = refused_by_generate_and_replay(capsys, tmp_path, path)
+    assert int(g["line"]) == 5 and {g["a"], g["b"]} == {"wire_tip", "workpiece"}
+    assert abs(float(g["t"]) - truth[0].t_s) < 0.012 and g["t"] == r["t"]
