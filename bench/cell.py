@@ -3,10 +3,11 @@
 The program, sampled every 12 ms (834 samples): PTP from HOME to 100 mm before the start of
 the straight seam, LIN in, LIN along the seam at the 45 deg work angle, LIN out, PTP home.
 Prints the time to load the cell (pinocchio and coal, once), the time of one check of the 834
-samples (best of several) and the hits,
+samples with the guarantee between samples (:meth:`kr5lib.cell.Cell.collisions`, the check of
+generate and replay; best of several) beside the check at the samples alone, and the hits,
 then the same for the program with its seam taught 60 mm too low (into the plate), and the
 time of a reach map of the table (every 50 mm, the wire pointing down, collisions checked).
-Target: the check under 1 s.
+Target: the 10 s seam checked with the guarantee between samples in under 0.1 s.
 
 Then the cost of the check on the command line: ``python -m kr5lib.krl generate`` of the seed's
 Input.txt and of a 10 s seam program in the input format, each with and without ``--cell``
@@ -132,9 +133,11 @@ def main():
     for name, drop in (("the seam", 0.0), ("the seam taught 60 mm too low", 60.0)):
         axes, times, lines = weld_program(drop)
         hits = c.collisions(axes, times, lines)
-        t_check = best(lambda: c.collisions(axes, times, lines))
-        print(f"{name}: {len(axes)} samples ({times[-1]:.3f} s of motion) checked in {t_check * 1000:.0f} ms, "
-              f"{len(hits)} hits")
+        t_swept = best(lambda: c.collisions(axes, times, lines))
+        t_samples = best(lambda: c.collisions(axes, times, lines, swept=False))
+        print(f"{name}: {len(axes)} samples ({times[-1]:.3f} s of motion) checked with the guarantee between "
+              f"samples in {t_swept * 1000:.0f} ms (at the samples alone {t_samples * 1000:.0f} ms), "
+              f"{len(hits)} hits (load average {os.getloadavg()[0]:.1f})")
         for h in hits[:4]:
             print("   ", h)
     t = time.perf_counter()

@@ -813,37 +813,35 @@ class Cell:
             if dist < events.get(key, (np.inf,))[0]:
                 events[key] = (float(dist), float(frac))
 
-        cache = {}
-
-        def sample_distances(ks, qs):
-            """coal's distance of piece pairs qs at samples ks, each pair and sample computed once."""
-            keys = list(zip(ks.tolist(), qs.tolist()))
-            todo = [i for i, key in enumerate(keys) if key not in cache]
-            if todo:
-                kk, qq = ks[todo], qs[todo]
-                d = self._distances_of(qq, T[kk, self._pp_i[qq]], T[kk, self._pp_j[qq]])
-                for key, v in zip((keys[i] for i in todo), d.tolist()):
-                    cache[key] = v
-            return np.array([cache[key] for key in keys])
-
-        # the samples themselves
-        ks, qs = np.nonzero(lb < cq)
-        d = sample_distances(ks, qs)
-        for k, q, dist in zip(ks.tolist(), qs.tolist(), d.tolist()):
-            if dist < cq[q]:
-                note(2 * k, q, dist, 0.0)
-        if not swept or N < 2:
+        near = lb < cq                                     # (N, Q): the spheres do not clear the sample
+        if swept and N > 1:
+            travel = self._travel(F, c, axes)
+            i, j = self._pp_i, self._pp_j
+            D = travel[:, i] + travel[:, j]                # (N-1, Q) travel of the two pieces
+            # the intervals the spheres cannot clear: while the two pieces travel D in all, their
+            # distance stays above (d_k + d_k+1 - D) / 2 (it falls by D s from one end and by
+            # D (1 - s) from the other at the fraction s of the way)
+            between = (lb[:-1] + lb[1:] - D) / 2.0 <= cq
+            need = near.copy()
+            need[:-1] |= between
+            need[1:] |= between
+        else:
+            need = near
+        # coal's distance at every sample and piece pair needed, each once
+        ks, qs = np.nonzero(need)
+        d = self._distances_of(qs, T[ks, self._pp_i[qs]], T[ks, self._pp_j[qs]])
+        bad = d < cq[qs]
+        for k, q, dist in zip(ks[bad].tolist(), qs[bad].tolist(), d[bad].tolist()):
+            note(2 * k, q, dist, 0.0)
+        if not (swept and N > 1):
             return events
-        travel = self._travel(F, c, axes)
-        i, j = self._pp_i, self._pp_j
-        D = travel[:, i] + travel[:, j]                    # (N-1, Q) travel of the two pieces
-        # the intervals the spheres cannot clear: while the two pieces travel D in all, their
-        # distance stays above (d_k + d_k+1 - D) / 2 (it falls by D s from one end and by
-        # D (1 - s) from the other at the fraction s of the way)
-        ks, qs = np.nonzero((lb[:-1] + lb[1:] - D) / 2.0 <= cq)
+        Q = len(self._pp)
+        flat = ks * Q + qs                                 # sorted: np.nonzero goes row by row
+        ks, qs = np.nonzero(between)
         if not len(ks):
             return events
-        da, db = sample_distances(ks, qs), sample_distances(ks + 1, qs)
+        da = d[np.searchsorted(flat, ks * Q + qs)]
+        db = d[np.searchsorted(flat, (ks + 1) * Q + qs)]
         pend = (ks, qs, np.zeros(len(ks)), np.ones(len(ks)), da, db, D[ks, qs])
         while len(pend[0]):
             k, q, sa, sb, da, db, Dq = pend

@@ -431,3 +431,28 @@ def test_the_check_between_samples_finds_what_a_fine_interpolation_finds(welding
                 assert not reported, name
         found += bool(hits)
     assert found > 0
+
+
+def test_the_wire_on_the_seam_keeps_the_rule_of_its_tip(welding):
+    """docs/cell.md: in the 45 deg fillet the tip sinks 0.42 mm and the wire behind it keeps 3.11 mm;
+    the wire alone lets work angles down to 20 deg pass, not 18, the nozzle is in the workpiece
+    at 30 deg; the profile leaves its chord by
+    0.08 deg of A6 at most."""
+    from kr5lib import trajectory
+    seam = welding.frame_pose("seam_start") + [0, 60, 0, 0, 0, 0]
+
+    def gaps(work):
+        q = kuka.closest(kuka.inverse(cell.torch_pose(seam, work, 0.0), tool=TOOL), kuka.HOME)
+        return dict(zip(welding.pair_names, welding.distances([q])[0]))
+
+    d = gaps(45.0)
+    assert d[("wire_tip", "workpiece")] == pytest.approx(-0.42, abs=0.005)
+    assert -cell.WIRE_TIP_DEPTH_MM < d[("wire_tip", "workpiece")] < 0.0        # touching, within the rule
+    assert d[("wire", "workpiece")] == pytest.approx(3.11, abs=0.005)
+    assert d[("nozzle", "workpiece")] == pytest.approx(2.83, abs=0.005)
+    assert d[("nozzle", "table")] == pytest.approx(12.83, abs=0.005)
+    assert gaps(20.0)[("wire", "workpiece")] == pytest.approx(1.15, abs=0.005)
+    assert gaps(18.0)[("wire", "workpiece")] == pytest.approx(0.97, abs=0.005)
+    assert gaps(30.0)[("nozzle", "workpiece")] == pytest.approx(-2.03, abs=0.005)
+    amax = trajectory.axis_amax()
+    assert amax[5] == pytest.approx(4512.0) and amax[5] * 0.012 ** 2 / 8 == pytest.approx(0.081, abs=5e-4)
