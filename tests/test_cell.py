@@ -406,31 +406,39 @@ def test_a_plate_thinner_than_one_cycle_of_travel_is_not_slipped_through(tmp_pat
         assert d[:, k].min() - 0.05 <= h.distance_mm < 1.0
 
 
-def test_the_check_between_samples_finds_what_a_fine_interpolation_finds(welding):
-    """Random pairs of samples a cycle apart near the table: a pair of bodies is reported
-    between them if and only if a fine linear interpolation finds it within its clearance
-    (to the check's resolution of 0.05 mm of travel)."""
+def test_the_check_between_samples_finds_what_a_fine_interpolation_finds(welding, monkeypatch):
+    """Random pairs of samples a cycle apart over the table and the workpiece: a pair of
+    bodies is reported between them when a fine linear interpolation of the same motion finds it
+    within its clearance, and not when it keeps its clearance there by more than 0.1 mm (the
+    check's resolution is 0.05 mm of travel)."""
     rng = np.random.default_rng(7)
-    clear = welding.clearances() * 1000.0
     checked = found = 0
-    while checked < 25:
-        q = tcp_axes([rng.uniform(900, 1300), rng.uniform(-300, 300), rng.uniform(420, 520), 0, 90, 0])
-        dq = rng.normal(0, 1.5, 6)
-        a, b = q - dq, q + dq
+    while checked < 15:
+        # two samples with the wire pointing down either side of the web (x 1146 .. 1154, top at
+        # z 510), the tip below or above the web's top: the motion between them crosses the web,
+        # grazes it or passes over it
+        x, y, z = rng.uniform(1130, 1170), rng.uniform(-200, 40), rng.uniform(440, 540)
+        dx, dy, dz = rng.uniform(20, 60), rng.uniform(-10, 10), rng.uniform(-10, 10)
+        try:
+            a = tcp_axes([x - dx, y - dy, z - dz, 0, 90, 0])
+            b = tcp_axes([x + dx, y + dy, z + dz, 0, 90, 0], near=a)
+        except kuka.KinematicsError:
+            continue
         if not welding.clear([a, b]).all():
             continue
         checked += 1
-        hits = welding.collisions([a, b], [0.0, 0.012])
-        d = welding.distances(np.linspace(a, b, 401))
-        margin = d - clear                                     # < 0: within the clearance
-        for p, name in enumerate(welding.pair_names):
-            reported = any((h.body_a, h.body_b) == name for h in hits)
-            if margin[:, p].min() < 0:
-                assert reported, (name, margin[:, p].min())
-            elif margin[:, p].min() > 0.1:
-                assert not reported, name
-        found += bool(hits)
-    assert found > 0
+        reported = {(h.body_a, h.body_b) for h in welding.collisions([a, b], [0.0, 0.012])}
+        fine = np.linspace(a, b, 801)
+        t = np.linspace(0.0, 0.012, 801)
+        within = {(h.body_a, h.body_b) for h in welding.collisions(fine, t, swept=False)}
+        with monkeypatch.context() as m:           # every clearance 0.1 mm stricter
+            m.setattr(cell, "WIRE_TIP_DEPTH_MM", cell.WIRE_TIP_DEPTH_MM - 0.1)
+            near = {(h.body_a, h.body_b) for h in welding.collisions(
+                fine, t, clearance_mm=cell.CLEARANCE_MM + 0.1, work_clearance_mm=cell.WORK_CLEARANCE_MM + 0.1,
+                swept=False)}
+        assert within <= reported <= near, (within, reported, near)
+        found += bool(within)
+    assert found >= 5
 
 
 def test_the_wire_on_the_seam_keeps_the_rule_of_its_tip(welding):
