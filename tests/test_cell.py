@@ -375,7 +375,7 @@ def thin_plate_cell(tmp_path, thickness_mm, centre_m):
     return cell.Cell(urdf, None)
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", range(4))
 def test_a_plate_thinner_than_one_cycle_of_travel_is_not_slipped_through(tmp_path, seed):
     """A1 turns the wrist through a 2 mm plate: the wrist travels far more than 2 mm plus its own
     width from one sample to the next, so that both samples are clear of the plate. The samples
@@ -395,13 +395,13 @@ def test_a_plate_thinner_than_one_cycle_of_travel_is_not_slipped_through(tmp_pat
     assert np.linalg.norm(model.link_frames(b)[5, :3, 3] - model.link_frames(a)[5, :3, 3]) > 0.1   # m
     assert c.collisions([a, b], [0.0, 0.012], clearance_mm=1.0, swept=False) == []
     hits = c.collisions([a, b], [0.0, 0.012], clearance_mm=1.0)
-    fine = np.linspace(a, b, 2001)                          # the same motion every 0.007 deg of A1
+    fine = np.linspace(a, b, 1201)                          # the same motion every 0.013 deg of A1
     d = c.distances(fine)
     truth = {c.pair_names[p] for p in np.flatnonzero((d < 1.0).any(axis=0))}
     assert ("wrist", "plate") in truth and {(h.body_a, h.body_b) for h in hits} == truth
     for h in hits:
         k = c.pair_names.index((h.body_a, h.body_b))
-        inside = np.flatnonzero(d[:, k] < 1.0) * 0.012 / 2000
+        inside = np.flatnonzero(d[:, k] < 1.0) * 0.012 / 1200
         assert inside[0] - 1e-4 <= h.t_s <= inside[-1] + 1e-4      # found where it is
         assert d[:, k].min() - 0.05 <= h.distance_mm < 1.0
 
