@@ -139,7 +139,9 @@ def welding_pose(y_mm, z_mm=cell.PLATE_TOP_Z * 1000, back_mm=0.0):
 
 def test_home_and_a_welding_pose_are_clear(welding):
     axes = np.stack([kuka.HOME, tcp_axes(welding_pose(-80))])
-    assert welding.collisions(axes, [0.0, 1.0]) == []
+    # two poses, not a motion between them: the samples alone
+    assert welding.collisions(axes, [0.0, 1.0], swept=False) == []
+    assert welding.clear(axes).tolist() == [True, True]
 
 
 def test_a_folded_arm_hits_itself_without_a_tool():
@@ -185,10 +187,13 @@ def test_a_torch_driven_into_a_clamp_is_found_and_accepted_once_the_clamp_is_mov
     t = np.arange(len(axes)) * CYCLE
     lines = [7] * 84 + [8] * (len(axes) - 84)
     hits = welding.collisions(axes, t, lines)
-    # one stretch, into the clamp and out again: deepest (15 mm: the wire tip 440 mm up, 15 mm
-    # of wire, the clamp post's top at 470 mm) at the turn, the end of line 7 near t = 1 s
-    assert [(h.body_a, h.body_b) for h in hits] == [("nozzle", "fixture")]
-    h = hits[0]
+    # one stretch each, into the clamp and out again: the nozzle deepest (15 mm: the wire tip 440
+    # mm up, 15 mm of wire, the clamp post's top at 470 mm) at the turn, the end of line 7 near
+    # t = 1 s; the wire goes in before it
+    assert sorted((h.body_a, h.body_b) for h in hits) == [("nozzle", "fixture"), ("wire", "fixture"),
+                                                          ("wire_tip", "fixture")]
+    h = next(h for h in hits if h.body_a == "nozzle")
+    assert min(hits, key=lambda h: h.t_start_s).body_a == "wire_tip"
     assert h.t_s == pytest.approx(1.0, abs=CYCLE) and h.line == 7
     assert h.distance_mm == pytest.approx(-15.0, abs=0.5)
     assert h.t_start_s < 1.0 < h.t_end_s
@@ -204,8 +209,24 @@ def test_the_nozzle_may_come_close_to_the_workpiece_but_not_the_table(welding):
     assert 0.0 < gap < cell.CLEARANCE_MM                     # a fillet weld: the nozzle is close
     assert welding.collisions(axes, [0.0]) == []
     hits = welding.collisions(axes, [0.0], work_clearance_mm=gap + 0.5)
-    assert [(h.body_a, h.body_b) for h in hits] == [("nozzle", "workpiece")]
-    assert hits[0].distance_mm == pytest.approx(gap, abs=1e-3)
+    assert ("nozzle", "workpiece") in [(h.body_a, h.body_b) for h in hits]
+    h = next(h for h in hits if (h.body_a, h.body_b) == ("nozzle", "workpiece"))
+    assert h.distance_mm == pytest.approx(gap, abs=1e-3) and h.clearance_mm == pytest.approx(gap + 0.5)
+
+
+def test_a_contact_at_0_mm_is_a_collision_whatever_the_clearance(welding):
+    # the nozzle's side laid on the top of the web (z 510): its collision cylinder, radius 11 mm,
+    # 11 mm below the wire, which stays 10 mm above the web
+    axes = tcp_axes([1150, -30, 521, -90, 0, 180], near=[-19, -46, 66, 42, 89, 63])
+    d = dict(zip(welding.pair_names, welding.distances([axes])[0]))
+    assert abs(d[("nozzle", "workpiece")]) < 1e-6 and d[("wire", "workpiece")] > 9.0
+    for work in (0.0, 1.0):
+        hits = welding.collisions([axes], [0.0], work_clearance_mm=work)
+        assert [(h.body_a, h.body_b) for h in hits] == [("nozzle", "workpiece")]
+        assert hits[0].clearance_mm == pytest.approx(max(work, cell.CONTACT_MM))
+    # 0.01 mm above the web, with no clearance asked, is clear
+    lifted = tcp_axes([1150, -30, 521.01, -90, 0, 180], near=axes)
+    assert welding.collisions([lifted], [0.0], work_clearance_mm=0.0) == []
 
 
 @pytest.mark.parametrize("seed, target", [
@@ -220,9 +241,10 @@ def test_the_broad_phase_misses_nothing(welding, seed, target):
     axes = ptp(a0, target, 0.6)
     t = np.arange(len(axes)) * CYCLE
     d = welding.distances(axes)
-    expected = {(k, welding.pair_names[p]) for k, p in zip(*np.nonzero(d < cell.CLEARANCE_MM))}
+    clear = welding.clearances() * 1000.0
+    expected = {(k, welding.pair_names[p]) for k, p in zip(*np.nonzero(d < clear))}
     got = set()
-    for h in welding.collisions(axes, t):
+    for h in welding.collisions(axes, t, swept=False):
         ks = np.flatnonzero((t >= h.t_start_s - 1e-9) & (t <= h.t_end_s + 1e-9))
         got |= {(int(k), (h.body_a, h.body_b)) for k in ks}
         k = int(np.argmin(np.abs(t - h.t_s)))
@@ -267,7 +289,7 @@ def test_every_reported_status_and_turn_puts_the_tcp_on_the_point_clear_of_the_c
                 pose = [coarse.x_mm[ix], coarse.y_mm[iy], coarse.z_mm, *coarse.abc_deg]
                 axes = kuka.inverse(pose, status=s, turn=t, tool=TOOL)[0]
                 assert kuka.status_turn(axes) == (s, t)
-                assert welding.clear([axes])[0]
+                assert welding.clear([axes], tip_touches=("workpiece", "table"))[0]
                 assert coarse.reached[iy, ix, s]
                 checked += 1
     assert checked > 20
@@ -309,11 +331,11 @@ def test_plot_reach_draws_one_panel_per_status(coarse):
 
 def test_visuals_are_the_committed_meshes_in_their_colours(welding):
     vis = welding.visuals()
-    assert sorted(v[0] for v in vis) == ["fixture", "floor", NOZZLE, "table", "torch", "workpiece"]
+    assert sorted(v[0] for v in vis) == ["fixture", "floor", NOZZLE, "table", "torch", "wire", "wire_tip", "workpiece"]
     for name, path, rgba, frame, T in vis:
         assert path.endswith(f"cells/{name}.stl") and (cell.CELL_DIR / f"{name}.stl").is_file()
         assert np.allclose(rgba, dict(cell._CELL_PARTS, **cell._TORCH_PARTS)[name][1], atol=1e-6)
-        assert frame == (7 if name in ("torch", NOZZLE) else -1)
+        assert frame == (7 if name in ("torch", NOZZLE, "wire", "wire_tip") else -1)
     moved = dict((v[0], v[4]) for v in welding.moved("table", (0, 0, -100)).visuals())
     assert moved["table"][:3, 3] == pytest.approx([0, 0, -0.1]) and moved["fixture"][:3, 3] == pytest.approx([0, 0, 0])
 
@@ -338,3 +360,107 @@ def test_a_moved_body_takes_its_frames_along_and_leaves_the_others(welding):
     assert moved.frame_pose("table_corner") == pytest.approx(welding.frame_pose("table_corner"))
     # and the original is untouched
     assert welding.frame_pose("seam_end")[:3] == pytest.approx([1146, 10, 410])
+
+
+# --- between the samples -------------------------------------------------------------------
+
+def thin_plate_cell(tmp_path, thickness_mm, centre_m):
+    """A cell of one plate across the robot's front, 100 x 100 mm about ``centre_m`` in x and z,
+    thickness_mm thick about y = 0."""
+    x, z = centre_m
+    urdf = tmp_path / "plate.urdf"
+    urdf.write_text(f'<?xml version="1.0"?><robot name="c"><link name="plate"><collision><origin xyz="{x} 0 {z}" '
+                    f'rpy="0 0 0"/><geometry><box size="0.1 {thickness_mm / 1000.0} 0.1"/></geometry></collision>'
+                    '</link></robot>')
+    return cell.Cell(urdf, None)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_plate_thinner_than_one_cycle_of_travel_is_not_slipped_through(tmp_path, seed):
+    """A1 turns the wrist through a 2 mm plate: the wrist travels far more than 2 mm plus its own
+    width from one sample to the next, so that both samples are clear of the plate. The samples
+    alone miss it; the check between them finds it, where a fine interpolation of the same
+    motion does, and never where it does not."""
+    from kr5lib import model
+    rng = np.random.default_rng(seed)
+    for _ in range(20):                  # a posture whose wrist passes the plate with nothing else near it
+        q = np.r_[0.0, rng.uniform(-100, -60), rng.uniform(60, 120), rng.uniform(-30, 30), rng.uniform(-60, 60), 0.0]
+        wrist = model.link_frames(q)[5, :3, 3]                 # the wrist's frame at A1 = 0, on y = 0
+        c = thin_plate_cell(tmp_path, 2.0, (wrist[0], wrist[2]))
+        step = rng.uniform(12.0, 16.0)   # deg of A1 in one cycle: 1000 to 1300 deg/s, far above A1's speed
+        a, b = q - [step / 2, 0, 0, 0, 0, 0], q + [step / 2, 0, 0, 0, 0, 0]
+        if c.clear([a, b], clearance_mm=1.0).all():
+            break
+    assert c.clear([a, b], clearance_mm=1.0).all()
+    assert np.linalg.norm(model.link_frames(b)[5, :3, 3] - model.link_frames(a)[5, :3, 3]) > 0.1   # m
+    assert c.collisions([a, b], [0.0, 0.012], clearance_mm=1.0, swept=False) == []
+    hits = c.collisions([a, b], [0.0, 0.012], clearance_mm=1.0)
+    fine = np.linspace(a, b, 1201)                          # the same motion every 0.013 deg of A1
+    d = c.distances(fine)
+    truth = {c.pair_names[p] for p in np.flatnonzero((d < 1.0).any(axis=0))}
+    assert ("wrist", "plate") in truth and {(h.body_a, h.body_b) for h in hits} == truth
+    for h in hits:
+        k = c.pair_names.index((h.body_a, h.body_b))
+        inside = np.flatnonzero(d[:, k] < 1.0) * 0.012 / 1200
+        assert inside[0] - 1e-4 <= h.t_s <= inside[-1] + 1e-4      # found where it is
+        assert d[:, k].min() - 0.05 <= h.distance_mm < 1.0
+
+
+def test_the_check_between_samples_finds_what_a_fine_interpolation_finds(welding, monkeypatch):
+    """Random pairs of samples a cycle apart over the table and the workpiece: a pair of
+    bodies is reported between them when a fine linear interpolation of the same motion finds it
+    within its clearance, and not when it keeps its clearance there by more than 0.1 mm (the
+    check's resolution is 0.05 mm of travel)."""
+    rng = np.random.default_rng(7)
+    checked = found = 0
+    while checked < 15:
+        # two samples with the wire pointing down either side of the web (x 1146 .. 1154, top at
+        # z 510), the tip below or above the web's top: the motion between them crosses the web,
+        # grazes it or passes over it
+        x, y, z = rng.uniform(1130, 1170), rng.uniform(-200, 40), rng.uniform(440, 540)
+        dx, dy, dz = rng.uniform(20, 60), rng.uniform(-10, 10), rng.uniform(-10, 10)
+        try:
+            a = tcp_axes([x - dx, y - dy, z - dz, 0, 90, 0])
+            b = tcp_axes([x + dx, y + dy, z + dz, 0, 90, 0], near=a)
+        except kuka.KinematicsError:
+            continue
+        if not welding.clear([a, b]).all():
+            continue
+        checked += 1
+        reported = {(h.body_a, h.body_b) for h in welding.collisions([a, b], [0.0, 0.012])}
+        fine = np.linspace(a, b, 801)
+        t = np.linspace(0.0, 0.012, 801)
+        within = {(h.body_a, h.body_b) for h in welding.collisions(fine, t, swept=False)}
+        with monkeypatch.context() as m:           # every clearance 0.1 mm stricter
+            m.setattr(cell, "WIRE_TIP_DEPTH_MM", cell.WIRE_TIP_DEPTH_MM - 0.1)
+            near = {(h.body_a, h.body_b) for h in welding.collisions(
+                fine, t, clearance_mm=cell.CLEARANCE_MM + 0.1, work_clearance_mm=cell.WORK_CLEARANCE_MM + 0.1,
+                swept=False)}
+        assert within <= reported <= near, (within, reported, near)
+        found += bool(within)
+    assert found >= 5
+
+
+def test_the_wire_on_the_seam_keeps_the_rule_of_its_tip(welding):
+    """docs/cell.md: in the 45 deg fillet the tip sinks 0.42 mm and the wire behind it keeps 3.11 mm;
+    the wire alone lets work angles down to 20 deg pass, not 18, the nozzle is in the workpiece
+    at 30 deg; the profile leaves its chord by
+    0.08 deg of A6 at most."""
+    from kr5lib import trajectory
+    seam = welding.frame_pose("seam_start") + [0, 60, 0, 0, 0, 0]
+
+    def gaps(work):
+        q = kuka.closest(kuka.inverse(cell.torch_pose(seam, work, 0.0), tool=TOOL), kuka.HOME)
+        return dict(zip(welding.pair_names, welding.distances([q])[0]))
+
+    d = gaps(45.0)
+    assert d[("wire_tip", "workpiece")] == pytest.approx(-0.42, abs=0.005)
+    assert -cell.WIRE_TIP_DEPTH_MM < d[("wire_tip", "workpiece")] < 0.0        # touching, within the rule
+    assert d[("wire", "workpiece")] == pytest.approx(3.11, abs=0.005)
+    assert d[("nozzle", "workpiece")] == pytest.approx(2.83, abs=0.005)
+    assert d[("nozzle", "table")] == pytest.approx(12.83, abs=0.005)
+    assert gaps(20.0)[("wire", "workpiece")] == pytest.approx(1.15, abs=0.005)
+    assert gaps(18.0)[("wire", "workpiece")] == pytest.approx(0.97, abs=0.005)
+    assert gaps(30.0)[("nozzle", "workpiece")] == pytest.approx(-2.03, abs=0.005)
+    amax = trajectory.axis_amax()
+    assert amax[5] == pytest.approx(4512.0) and amax[5] * 0.012 ** 2 / 8 == pytest.approx(0.081, abs=5e-4)

@@ -532,13 +532,13 @@ class Program:
         except motion.MotionError as exc:
             raise ProgramError(exc.message, exc.where) from None
 
-    def check_collisions(self, cell_urdf=None, tool="auto", controller="krc2", profile=None):
+    def check_collisions(self, cell_urdf=None, tool=None, controller="krc2", profile=None):
         """Check the program, plan it and check every sample against the cell: the Samples.
 
         The collision check is :func:`kr5lib.cell.check_program`, the one the replay's command
         line runs too: self-collision and the floor always, the bodies of ``cell_urdf`` (a URDF
         path, None: no cell) besides, with the tool :func:`kr5lib.cell.program_tool` chooses
-        from ``tool`` ("auto": the torch when the program selects its $TOOL). Raises
+        from ``tool`` (None: not stated, a known tool or an error; see there). Raises
         :class:`ProgramError` as :meth:`resolve` does, or :class:`kr5lib.cell.CollisionError`
         ``FILE:LINE: at t = ... s BODY and BODY ...`` for the first hit.
         """
