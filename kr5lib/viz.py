@@ -207,6 +207,7 @@ class View:
         self._follow = {}        # name -> DH frames that move with that robot (jog(frames=True))
         self._sinks = []         # live receivers: the page channel, a meshcat server
         self._shown = False
+        self._panes = 0          # displays so far: each has a pane (and a viewer) of its own
         self._batch = None
         self._version = 0        # counts recorded commands, to tell a changed scene
         self._displayed = None   # (cell execution count, version) of the last display
@@ -904,9 +905,11 @@ class View:
                 a = self._anim
                 spans = {}
                 for h in hits:
-                    # red from the first sample of the hit through its last (one frame past it)
+                    # red from the first sample of the hit through its last (one frame past it,
+                    # never past the end); a hit that lasts to the last sample stays red
                     t0 = max(float(h.t_start_s) - a["t0"], 0.0)
-                    t1 = float(h.t_end_s) - a["t0"] + 1.0 / a["fps"]
+                    last = float(h.t_end_s) - a["t0"] >= a["end"] - 1e-9
+                    t1 = np.inf if last else min(float(h.t_end_s) - a["t0"] + 1.0 / a["fps"], a["end"])
                     for b in (h.body_a, h.body_b):
                         spans.setdefault(b, []).append((t0, t1))
                 for b, sp in spans.items():
@@ -917,9 +920,9 @@ class View:
                                                  "color": _rgb_int(self.CONTACT_COLOR), "opacity": 1.0}
                     self._set_property(over, "visible", False)
                     keys = [{"time": 0.0, "value": False}]
-                    for t0, t1 in sorted(sp):
+                    for t0, t1 in _union(sp):          # keys in time order: overlapping hits merged
                         keys.append({"time": t0, "value": True})
-                        if t1 < a["end"]:              # a hit to the end stays red when the motion stops
+                        if np.isfinite(t1):            # else: in contact when the motion stops
                             keys.append({"time": t1, "value": False})
                     self._hit_clips.append({"path": _ROOT + over, "clip": {"fps": 1, "name": "default", "tracks": [
                         {"name": ".visible", "type": "bool", "keys": keys}]}})
@@ -1001,17 +1004,22 @@ class View:
     def _fragment(self, with_script, height_css):
         cmds = self._commands_js()
         head = f"<script>{viewer_script()}</script>\n<script>{_PENDING_JS}</script>\n" if with_script else ""
+        # each display has a pane of its own (a view shown twice draws twice); live updates go
+        # to every pane of the view (kr5viewers[view id].panes)
+        self._panes += 1
+        pane = f"{self.id}-{self._panes}"
         readout = ""
         if self._readout is not None:
-            readout = (f'<pre id="{self.id}-readout" class="kr5-readout" style="position:absolute;left:6px;'
+            readout = (f'<pre class="kr5-readout" data-kr5-view="{self.id}" style="position:absolute;left:6px;'
                        'top:6px;margin:0;padding:4px 7px;font:12px/1.35 monospace;color:#1d2330;'
                        'background:rgba(255,255,255,0.85);border-radius:4px;pointer-events:none;z-index:2">'
                        + html_lib.escape(self.readout_text()) + "</pre>")
         # border-box: the border goes inside the 100% width, so that no output gets a scrollbar
         return (f'<div class="kr5-view" style="position:relative;box-sizing:border-box;width:100%;'
                 f'max-width:100%;height:{height_css};overflow:hidden;border:1px solid #ccd">'
-                f'<div id="{self.id}" style="width:100%;height:100%"></div>{readout}</div>\n' + head
-                + "<script>\n" + _BOOT_JS.replace("__ID__", self.id).replace("__CMDS__", cmds)
+                f'<div id="{pane}" style="width:100%;height:100%"></div>{readout}</div>\n' + head
+                + "<script>\n" + _BOOT_JS.replace("__ID__", self.id).replace("__PANE__", pane)
+                .replace("__CMDS__", cmds)
                 .replace("__TARGET__", json.dumps(self._camera_target))
                 .replace("__CONTROLS__", "true" if self.controls else "false")
                 + "\n</script>")
@@ -1194,8 +1202,10 @@ class Server:
 
 _BOOT_JS = r"""(function(){
   var id = "__ID__", cmds = __CMDS__;
-  var pane = document.getElementById(id);
-  if (!pane || pane.getAttribute("data-kr5") === "on") { return; }
+  // this display's pane: the first of that id not yet started (the same output may be rendered twice)
+  var pane = Array.prototype.filter.call(document.querySelectorAll('[id="__PANE__"]'),
+    function(p) { return p.getAttribute("data-kr5") !== "on"; })[0];
+  if (!pane) { return; }
   if (!window.MeshCat) {
     // The viewer script may come with an output further down the page (a cell run earlier
     // than this one): wait for it, and say what to do if it never comes.
@@ -1270,7 +1280,9 @@ _BOOT_JS = r"""(function(){
   if (__CONTROLS__) { viewer.gui.open(); } else { viewer.gui.close(); }   // the panel folded unless asked for
   viewer.set_3d_pane_size();
   window.kr5viewers = window.kr5viewers || {};
-  window.kr5viewers[id] = {viewer: viewer, decode: decode};
+  var known = window.kr5viewers[id] || {panes: []};
+  known.panes.push({viewer: viewer, pane: pane});
+  window.kr5viewers[id] = {viewer: viewer, decode: decode, panes: known.panes};   // viewer: the latest
   }
 })();"""
 
@@ -1278,9 +1290,13 @@ _BOOT_JS = r"""(function(){
 _PENDING_JS = "(window.kr5pending || []).splice(0).forEach(function(boot) { boot(); });"
 
 _PUSH_JS = r"""(function(){ var v = (window.kr5viewers || {})["__ID__"]; if (!v) { return; }
-  var cmds = __CMDS__; for (var i = 0; i < cmds.length; i++) { v.viewer.handle_command_bytearray(v.decode(cmds[i])); }
-  var text = __READOUT__, r = document.getElementById("__ID__-readout");
-  if (text !== null && r) { r.textContent = text; }
+  v.panes = v.panes.filter(function(p) { return p.pane.isConnected; });   // outputs gone from the page
+  var cmds = __CMDS__;
+  v.panes.forEach(function(p) {
+    for (var i = 0; i < cmds.length; i++) { p.viewer.handle_command_bytearray(v.decode(cmds[i])); } });
+  var text = __READOUT__;
+  if (text !== null) { document.querySelectorAll('.kr5-readout[data-kr5-view="__ID__"]').forEach(
+    function(r) { r.textContent = text; }); }
 })();"""
 
 
@@ -1333,6 +1349,21 @@ def _page_channel():
     if _CHANNEL is None:
         _CHANNEL = _Channel(widgets)
     return _CHANNEL
+
+
+def _union(spans):
+    """Time spans [(t0, t1), ...] merged where they overlap or touch, in time order.
+
+    >>> _union([(0.4, 0.9), (0.4, 3.0), (5.0, 6.0), (1.0, 2.0)])
+    [(0.4, 3.0), (5.0, 6.0)]
+    """
+    out = []
+    for t0, t1 in sorted(spans):
+        if out and t0 <= out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], t1))
+        else:
+            out.append((t0, t1))
+    return out
 
 
 def _stick_matrix(p0_mm, p1_mm):

@@ -299,8 +299,9 @@ def page(tmp_path_factory):
     fragments = [v._repr_html_() for v in views.values()]       # "home" carries the script
     # On the page the "pushed" view comes first, above the output that carries the script
     # (its cell was run later): it has to wait for the script and start when it arrives.
-    order = ["pushed", "home", "empty", "violation", "animated", "asked", "labels"]
+    order = ["pushed", "home", "empty", "violation", "animated", "asked", "labels", "pushed again"]
     by_name = dict(zip(views, fragments))
+    by_name["pushed again"] = views["pushed"].html()              # the same view displayed a second time
     moved = viz.View().robot([80, -90, 90, 0, 0, 0])
     push = viz._PUSH_JS.replace("__ID__", views["pushed"].id).replace(
         "__CMDS__", json.dumps([base64.b64encode(p).decode() for k, p in moved._cmds.items()
@@ -310,7 +311,7 @@ def page(tmp_path_factory):
             + f"<script>{push}</script></body></html>")
     path = out / "page.html"
     path.write_text(html, encoding="utf-8")
-    png = browser.screenshot(path, out / "page.png", width=PAGE_W, height=PANE * len(views))
+    png = browser.screenshot(path, out / "page.png", width=PAGE_W, height=PANE * len(order), timeout_s=300)
     crops = {}
     for k, name in enumerate(order):
         crops[name] = out / f"{name}.png"
@@ -351,6 +352,15 @@ def test_views_share_one_script_and_a_live_push_moves_the_robot(page):
     assert orange(shots["pushed"]) > 1500
     # the pushed A1 = +80 deg turns the arm clockwise seen from above, to -y: the camera's left
     assert centroid_x(shots["pushed"]) < centroid_x(shots["home"]) - 20
+
+
+@pytest.mark.browser
+def test_a_view_shown_twice_draws_twice_and_a_push_moves_both(page):
+    """Each display of a view has its own pane and viewer (no element id twice in the page), and
+    the live channel's push reaches every display of the view."""
+    shots, _ = page
+    assert orange(shots["pushed again"]) > 1500, "the second display of a view is blank"
+    assert abs(centroid_x(shots["pushed again"]) - centroid_x(shots["pushed"])) < 3
 
 
 def notebook_env(tmp):

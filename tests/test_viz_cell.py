@@ -196,6 +196,52 @@ def test_contacts_in_an_animation_show_at_the_hits_times(c):
     assert [k["value"] for k in keys["tracks"][0]["keys"]] == [False, True]
 
 
+def red_at_time(view, t):
+    """The bodies shown red at time t of the view's animation, read as three.js reads a bool
+    track: the value of the last key at or before t (its keys must be in time order)."""
+    red = set()
+    for a in _cmd(view, ("a",))["animations"]:
+        if not a["path"].endswith("/hit"):
+            continue
+        keys = a["clip"]["tracks"][0]["keys"]
+        times = [k["time"] for k in keys]
+        assert times == sorted(times), f"{a['path']}: keys out of time order {times}"
+        if [k["value"] for k in keys if k["time"] <= t + 1e-6][-1]:      # float32 times
+            red.add(a["path"][len("/meshcat"):-len("/hit")])
+    return red
+
+
+def in_contact_at(hits, t):
+    return {b for h in hits if h.t_start_s <= t <= h.t_end_s for b in (h.body_a, h.body_b)}
+
+
+def overlapping_hits(c):
+    """A dip into the table and out, and hits whose spans overlap (as a long weld's do: the nozzle
+    and the torch each touching the table in stretches that overlap), all over before the end."""
+    t = np.linspace(0.0, 2.0, 41)
+    q = CLEAR + np.outer(np.sin(np.pi * t / 2.0) ** 2, COLLIDING - CLEAR)
+    h = c.collisions(q, t)[0]
+    early = cell.Hit(h.t_s, None, h.body_a, h.body_b, h.distance_mm, h.clearance_mm, h.t_start_s,
+                     h.t_end_s - 0.2)
+    later = cell.Hit(h.t_s, None, "torch", h.body_b, h.distance_mm, h.clearance_mm, h.t_start_s + 0.1,
+                     h.t_end_s - 0.1)
+    return t, q, [early, h, later]
+
+
+def test_the_end_frame_of_a_collision_animation_has_no_red_without_a_contact(c):
+    t, q, hits = overlapping_hits(c)
+    v = viz.View().robot(CLEAR, torch=True).cell(c).animate(t, q).contacts(hits)
+    assert red_at_time(v, t[-1]) == set() == in_contact_at(hits, t[-1])
+    for ti in t:                                       # and red exactly while (one frame after) a contact lasts
+        shown = {p.rsplit("/", 1)[-1] for p in red_at_time(v, ti)}
+        assert in_contact_at(hits, ti) <= shown <= in_contact_at(hits, ti) | in_contact_at(hits, ti - 1 / 25.0)
+    # a motion that stops in the contact ends red, with exactly the bodies in contact
+    q2, t2 = q[:21], t[:21]
+    h2 = c.collisions(q2, t2)
+    v2 = viz.View().robot(CLEAR, torch=True).cell(c).animate(t2, q2).contacts(h2)
+    assert {p.rsplit("/", 1)[-1] for p in red_at_time(v2, t2[-1])} == in_contact_at(h2, t2[-1]) != set()
+
+
 # --- reach ---------------------------------------------------------------------------------------
 
 def test_reach_view_colours_points_by_status(c):
@@ -309,3 +355,12 @@ def test_an_animation_into_the_table_ends_red(c, tmp_path):
     red = browser.screenshot(v.save(tmp_path / "red.html"), tmp_path / "red.png", width=800, height=500)
     assert red_pixels(plain) == 0                          # played to its end without the hits: no red
     assert red_pixels(red) > 5000                          # with them: the table red where the motion ends
+
+
+@pytest.mark.browser
+def test_an_animation_whose_contacts_end_before_it_ends_shows_no_red_at_its_end(c, tmp_path):
+    t, q, hits = overlapping_hits(c)
+    v = viz.View(height=500).robot(CLEAR, torch=True).cell(c).animate(t, q).contacts(hits)
+    end = browser.screenshot(v.save(tmp_path / "end.html"), tmp_path / "end.png", width=800, height=500,
+                             budget_ms=9000, timeout_s=300)
+    assert red_pixels(end) == 0, f"red left on at the end of the animation: {end}"

@@ -1,0 +1,100 @@
+"""Every 3D output of every chapter draws: each chapter is executed in a fresh kernel (the tests'
+short mode, KR5_FAST), exported to HTML as the static site exports it, and opened in one headless
+Chromium; every view on the page (each display of a kr5lib.viz.View, a view shown twice included)
+must have started its viewer, hold a WebGL canvas and draw something besides the background.
+
+The background of a view is grey (its sky gradient and the floor grid, at most 20 apart between the
+channels of a pixel); what the scene draws (the robot, frames, traces, the cell, points) is coloured.
+A pane counts as drawn when at least 300 of its pixels are strongly coloured.
+"""
+import base64
+import io
+import re
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from nbenv import notebook_env
+from test_site import Page
+
+ROOT = Path(__file__).resolve().parents[1]
+CHAPTERS = sorted(p.stem for p in (ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
+MIN_DRAWN_PX = 300
+
+pytestmark = [pytest.mark.browser, pytest.mark.notebooks]
+
+
+@pytest.fixture(scope="module")
+def page():
+    page = Page(width=1100, height=900)
+    yield page
+    page.close()
+
+
+@pytest.fixture(scope="module")
+def state():
+    tmp = Path(tempfile.mkdtemp(prefix="kr5-every-view-"))
+    yield tmp
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+def drawn_pixels(img):
+    a = np.asarray(img).astype(int)
+    return int(((a.max(axis=-1) - a.min(axis=-1)) > 60).sum())
+
+
+def panes(page):
+    """Every view's pane on the page: started or not, with a canvas or not, where it is."""
+    return page.evaluate("""Array.from(document.querySelectorAll('.kr5-view')).map(function(v, k){
+        var pane = v.firstElementChild; v.scrollIntoView(); var r = v.getBoundingClientRect();
+        return {k: k, id: pane ? pane.id : null, on: !!pane && pane.getAttribute('data-kr5') === 'on',
+                canvases: v.querySelectorAll('canvas').length, x: r.left + window.scrollX,
+                y: r.top + window.scrollY, w: r.width, h: r.height}; })""")
+
+
+def cell_of(html_text, k):
+    """The input prompt ([n]) of the cell above the k-th view in the exported page, for messages."""
+    at = [m.start() for m in re.finditer(r'class="kr5-view"', html_text)][k]
+    prompts = re.findall(r"In(?:&nbsp;|\s)\[(\d+)\]", html_text[:at])
+    return f"[{prompts[-1]}]" if prompts else "[?]"
+
+
+@pytest.mark.parametrize("chapter", CHAPTERS)
+def test_every_3d_output_of_the_chapter_draws(chapter, page, state, tmp_path):
+    from kr5lib import site
+
+    nb, errors, _ = site.execute_notebook(ROOT / "notebooks" / f"{chapter}.ipynb",
+                                          notebook_env(state / chapter))
+    assert not errors, f"{chapter}: {errors}"
+    text = site.export_html(nb, chapter, "")
+    if 'class="kr5-view"' not in text:
+        pytest.skip(f"{chapter} has no 3D view")        # a chapter of plots only: nothing to check here
+    html_path = tmp_path / f"{chapter}.html"
+    html_path.write_text(text, encoding="utf-8")
+    page.events.clear()
+    page.open(html_path.resolve().as_uri(), settle_s=3.0)
+    found = panes(page)
+    blank = []
+    for v in found:
+        where = f"{chapter} {cell_of(text, v['k'])} view {v['k']} (#{v['id']})"
+        if not (v["on"] and v["canvases"]):
+            blank.append(f"{where}: {v['canvases']} canvases, viewer started: {v['on']}")
+            continue
+        page.evaluate(f"document.querySelectorAll('.kr5-view')[{v['k']}].scrollIntoView()")
+        time.sleep(0.6)
+        data = page.call("Page.captureScreenshot", format="png", captureBeyondViewport=True,
+                         clip={"x": v["x"], "y": v["y"], "width": v["w"], "height": v["h"], "scale": 1})["data"]
+        img = Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB")
+        img.save(tmp_path / f"view{v['k']}.png")
+        if drawn_pixels(img) < MIN_DRAWN_PX:
+            blank.append(f"{where}: draws only background ({drawn_pixels(img)} coloured px)")
+    ids = [v["id"] for v in found]
+    twice = sorted({i for i in ids if ids.count(i) > 1})
+    assert not blank and not twice, (f"blank 3D outputs: {blank}; element ids in the page twice: {twice}; "
+                                     f"screenshots in {tmp_path}")
+    assert page.problems() == [], f"{chapter}: {page.problems()}"
