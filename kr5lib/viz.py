@@ -36,9 +36,9 @@ follows set_axes and animate, and `contacts()` turns the two bodies of each hit 
 animations move objects and show or hide them but do not change colours, so in an animation a
 hit is a red copy of each of its bodies, shown from the hit's first sample through its last.
 
-A live meshcat server is optional (`view.serve()` returns its URL for a separate tab): it
-is a child process that dies with its kernel even when the kernel is killed outright, as
-nbval does (PR_SET_PDEATHSIG on Linux, and a watchdog on the parent pid).
+How a view reaches the page (the viewer script once per kernel, one pane and viewer per display,
+the live channel, an optional meshcat server for a separate tab that dies with its kernel) is
+kr5lib.page's concern; this module builds the scene.
 
 API (lengths in mm and angles in deg at this boundary, like kr5lib.kuka):
 
@@ -82,10 +82,8 @@ from __future__ import annotations
 import base64
 import contextlib
 import hashlib
-import importlib.util
 import html as html_lib
 import json
-import os
 import secrets
 from collections import namedtuple
 from pathlib import Path
@@ -94,6 +92,10 @@ import numpy as np
 import umsgpack
 
 from kr5lib import model
+from kr5lib.page import (BOOT_JS, PENDING_JS, PUSH_JS as _PUSH_JS, Server, reset_page, script_needed,
+                         script_sent, viewer_script)
+from kr5lib.page import cell_of_request as _cell_of_request, execution_count as _execution_count
+from kr5lib.page import in_kernel as _in_kernel, page_channel as _page_channel
 
 __all__ = ["View", "show", "solutions", "jog", "live", "simulate", "sample_moves", "PTP", "LIN", "CIRC",
            "Motion", "viewer_script", "reset_page", "reach_view", "HOME_DEG", "REACH_COLORS", "REACH_NONE"]
@@ -101,23 +103,6 @@ __all__ = ["View", "show", "solutions", "jog", "live", "simulate", "sample_moves
 HOME_DEG = np.array([0.0, -90.0, 90.0, 0.0, 0.0, 0.0])
 _ROOT = "/meshcat"
 _LIBRARY = "kr5lib_meshes"     # the hidden meshes every robot in a page is copied from
-# meshcat's browser viewer, found without importing meshcat (which pulls in zmq and tornado)
-_VIEWER_JS = Path(importlib.util.find_spec("meshcat").origin).resolve().parent / "viewer" / "dist" / "main.min.js"
-_SCRIPT_SENT = False   # has this kernel already put the viewer script into the page?
-_SCRIPT_CELL = None    # (cell id, execution count) of the output that carries it
-
-
-def viewer_script():
-    """meshcat's viewer (main.min.js) wrapped so that it always defines window.MeshCat.
-
-    The bundle is UMD: on a page with an AMD loader (require.js, which some
-    notebook exports include) it would register a module instead of the global;
-    the wrapper hides define/module/exports from it.
-    """
-    src = _VIEWER_JS.read_text(encoding="utf-8")
-    if "</script" in src.lower():
-        raise RuntimeError(f"{_VIEWER_JS}: contains '</script' and cannot be inlined")
-    return "(function(define, module, exports){\n" + src + "\n}).call(window);"
 
 
 _BUILTIN = ("Background", "Cameras", "Grid", "Axes", "Lights")
@@ -1003,7 +988,7 @@ class View:
 
     def _fragment(self, with_script, height_css):
         cmds = self._commands_js()
-        head = f"<script>{viewer_script()}</script>\n<script>{_PENDING_JS}</script>\n" if with_script else ""
+        head = f"<script>{viewer_script()}</script>\n<script>{PENDING_JS}</script>\n" if with_script else ""
         # each display has a pane of its own (a view shown twice draws twice); live updates go
         # to every pane of the view (kr5viewers[view id].panes)
         self._panes += 1
@@ -1018,7 +1003,7 @@ class View:
         return (f'<div class="kr5-view" style="position:relative;box-sizing:border-box;width:100%;'
                 f'max-width:100%;height:{height_css};overflow:hidden;border:1px solid #ccd">'
                 f'<div id="{pane}" style="width:100%;height:100%"></div>{readout}</div>\n' + head
-                + "<script>\n" + _BOOT_JS.replace("__ID__", self.id).replace("__PANE__", pane)
+                + "<script>\n" + BOOT_JS.replace("__ID__", self.id).replace("__PANE__", pane)
                 .replace("__CMDS__", cmds)
                 .replace("__TARGET__", json.dumps(self._camera_target))
                 .replace("__CONTROLS__", "true" if self.controls else "false")
@@ -1035,19 +1020,14 @@ class View:
         return path
 
     def _repr_html_(self):
-        global _SCRIPT_SENT, _SCRIPT_CELL
         run = _execution_count()
         if self._displayed == (run, self._version):
             return None        # shown by show() in this very cell and unchanged: not twice
         cell, deleted = _cell_of_request()
-        # The script goes again with this view if the output that carried it is being replaced
-        # (its cell runs again) or its cell was deleted (the front end says which, by cell id).
-        carrier_gone = _SCRIPT_CELL is not None and _SCRIPT_CELL[0] is not None and (
-            (cell == _SCRIPT_CELL[0] and run != _SCRIPT_CELL[1]) or _SCRIPT_CELL[0] in deleted)
-        with_script = not _SCRIPT_SENT or carrier_gone
+        with_script = script_needed(cell, run, deleted)    # once per kernel (kr5lib.page)
         fragment = self.html(script=with_script)
         if with_script:
-            _SCRIPT_SENT, _SCRIPT_CELL = True, (cell, run)
+            script_sent(cell, run)
         self._displayed = (run, self._version)
         self._attach_page()
         return fragment
@@ -1103,252 +1083,6 @@ class View:
 
         url = self.serve()
         return HTML(f'<iframe src="{url}" style="width:100%;height:{height or self.height}px;border:0"></iframe>')
-
-
-# A meshcat server that cannot outlive its parent: the child asks the kernel to kill it when
-# the parent dies (PR_SET_PDEATHSIG, Linux) and also watches the parent's pid, because nbval
-# kills kernels outright and an atexit hook never runs then.
-_SERVER_MAIN = r"""
-import os, sys, threading, time
-parent = int(sys.argv[1])
-def watch():
-    while True:
-        if os.getppid() != parent:
-            os._exit(0)
-        time.sleep(0.25)
-threading.Thread(target=watch, daemon=True).start()
-sys.argv = ["meshcat-server"]
-from meshcat.servers.zmqserver import main
-main()
-"""
-
-
-def _die_with_parent():
-    """preexec_fn: SIGKILL this child when the process that started it dies (Linux)."""
-    try:
-        import ctypes
-        import signal
-
-        libc = ctypes.CDLL(None, use_errno=True)
-        PR_SET_PDEATHSIG = 1
-        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-    except (OSError, AttributeError):
-        pass     # not Linux: the pid watchdog still ends the server
-
-
-class Server:
-    """A live meshcat server process for View.serve(); pid, zmq_url and web_url."""
-
-    def __init__(self, timeout_s=20.0):
-        import subprocess
-        import sys
-        import time
-
-        import zmq
-
-        import threading
-
-        # PR_SET_PDEATHSIG fires when the starting *thread* ends: use it from the main thread
-        # only (where a kernel runs its cells); the pid watchdog covers the other cases.
-        on_main = threading.current_thread() is threading.main_thread()
-        self.proc = subprocess.Popen([sys.executable, "-u", "-c", _SERVER_MAIN, str(os.getpid())],
-                                     stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                                     preexec_fn=_die_with_parent if os.name == "posix" and on_main else None)
-        self.pid = self.proc.pid
-        self.zmq_url = self.web_url = None
-        deadline = time.monotonic() + timeout_s
-        while self.web_url is None:
-            line = self.proc.stdout.readline().decode("utf-8", "replace").strip()
-            if not line and self.proc.poll() is not None:
-                raise RuntimeError(f"the meshcat server exited at start (code {self.proc.returncode})")
-            if line.startswith("zmq_url="):
-                self.zmq_url = line.split("=", 1)[1]
-            elif line.startswith("web_url="):
-                self.web_url = line.split("=", 1)[1]
-            if time.monotonic() > deadline:
-                self.stop()
-                raise RuntimeError(f"the meshcat server did not start within {timeout_s} s")
-        self.proc.stdout.close()
-        self._socket = zmq.Context.instance().socket(zmq.REQ)
-        self._socket.setsockopt(zmq.RCVTIMEO, 5000)     # a dead server must not hang the kernel
-        self._socket.setsockopt(zmq.LINGER, 0)
-        self._socket.connect(self.zmq_url)
-
-    def alive(self):
-        return self.proc.poll() is None
-
-    def send(self, batch):
-        """Forward packed meshcat commands [(cmd or None, packed), ...] to the server."""
-        import zmq
-
-        if not self.alive():
-            return
-        for _, packed in batch:
-            cmd = umsgpack.unpackb(packed)
-            try:
-                self._socket.send_multipart([cmd["type"].encode(), cmd.get("path", "").encode(), packed])
-                self._socket.recv()
-            except zmq.ZMQError as e:
-                self.stop()
-                raise RuntimeError(f"the meshcat server (pid {self.pid}) stopped answering: {e}; "
-                                   "call view.serve() for a new one") from None
-
-    def stop(self):
-        """End the server process now."""
-        if self.proc.poll() is None:
-            self.proc.kill()
-        self.proc.wait()
-
-
-_BOOT_JS = r"""(function(){
-  var id = "__ID__", cmds = __CMDS__;
-  // this display's pane: the first of that id not yet started (the same output may be rendered twice)
-  var pane = Array.prototype.filter.call(document.querySelectorAll('[id="__PANE__"]'),
-    function(p) { return p.getAttribute("data-kr5") !== "on"; })[0];
-  if (!pane) { return; }
-  if (!window.MeshCat) {
-    // The viewer script may come with an output further down the page (a cell run earlier
-    // than this one): wait for it, and say what to do if it never comes.
-    (window.kr5pending = window.kr5pending || []).push(boot);
-    pane.innerHTML = '<p style="font:14px sans-serif;padding:1em">Waiting for the 3D viewer script. ' +
-      'If this stays, the output that carried it was cleared: run <code>kr5lib.viz.reset_page()</code> ' +
-      'and show the view again, or save it with <code>view.save("view.html")</code>.</p>';
-    return;
-  }
-  boot();
-  function boot() {
-  pane.innerHTML = "";
-  pane.setAttribute("data-kr5", "on");
-  var decode = function(s) { var b = atob(s), a = new Uint8Array(b.length);
-    for (var i = 0; i < b.length; i++) { a[i] = b.charCodeAt(i); } return a; };
-  var viewer = new MeshCat.Viewer(pane);
-  var resize = viewer.set_3d_pane_size.bind(viewer);
-  viewer.set_3d_pane_size = function(w, h) {
-    w = (w === undefined) ? pane.clientWidth : w; h = (h === undefined) ? pane.clientHeight : h;
-    if (w > 0 && h > 0) { resize(w, h); if (fit) { fit(); } }
-  };
-  if (window.ResizeObserver) { new ResizeObserver(function(){ viewer.set_3d_pane_size(); }).observe(pane); }
-  var split = function(p) { return p.split("/").filter(function(x) { return x.length > 0; }); };
-  var copy = function(c) {      // a robot link as a copy of the shared, hidden mesh
-    var src = viewer.scene_tree.find(split(c.src).concat(["<object>"])).object;
-    var obj = src.clone();
-    obj.material = src.material.clone();
-    obj.material.color.setHex(c.color);
-    obj.material.opacity = c.opacity;
-    obj.material.transparent = c.opacity < 1;
-    viewer.set_object(split(c.path), obj);
-  };
-  var labels = [];
-  var label = function(c) {     // a text label: its own canvas, the same size on screen at any distance
-    var node = viewer.scene_tree.find(split(c.path).concat(["<object>"]));
-    var obj = node && node.object;
-    if (!obj || !obj.material || !obj.material.map || !obj.center) { return; }
-    var k = 2, pad = Math.round(c.px * 0.35), font = "600 " + c.px + "px sans-serif";
-    var lines = c.text.split("\n"), line = Math.round(c.px * 1.3);
-    var cv = document.createElement("canvas"), g = cv.getContext("2d");
-    g.font = font;
-    var w = Math.ceil(Math.max.apply(null, lines.map(function(s) { return g.measureText(s).width; }))) + 2 * pad;
-    var h = lines.length * line + Math.round(c.px * 0.2);
-    cv.width = w * k; cv.height = h * k;
-    g = cv.getContext("2d"); g.scale(k, k);
-    g.fillStyle = "rgba(255,255,255,0.8)"; g.fillRect(0, 0, w, h);
-    g.font = font; g.fillStyle = c.color; g.textBaseline = "middle";
-    lines.forEach(function(s, i) { g.fillText(s, pad, (i + 0.5) * line + Math.round(c.px * 0.1) + 1); });
-    obj.material.map.image = cv; obj.material.map.needsUpdate = true;
-    obj.material.sizeAttenuation = false; obj.material.needsUpdate = true;
-    obj.center.set(c.cx, c.cy);
-    labels.push({obj: obj, w: w, h: h});
-  };
-  var fit = function() {        // sprite scale for w x h pixels in this pane (sizeAttenuation off)
-    var cam = viewer.camera, hpx = pane.clientHeight;
-    if (!cam || !hpx) { return; }
-    var t = 2 * Math.tan((cam.fov || 45) * Math.PI / 360) / hpx;
-    labels.forEach(function(l) { l.obj.scale.set(l.w * t, l.h * t, 1); });
-  };
-  for (var i = 0; i < cmds.length; i++) {
-    if (typeof cmds[i] === "string") { viewer.handle_command_bytearray(decode(cmds[i])); }
-    else if (cmds[i].op === "clone") { copy(cmds[i]); }
-    else if (cmds[i].op === "label") { label(cmds[i]); }
-  }
-  fit();
-  viewer.set_dirty();
-  // Orbit about the point of interest (meshcat's z-up world is three.js's (x, z, -y)).
-  var c = __TARGET__; viewer.controls.target.set(c[0], c[2], -c[1]); viewer.controls.update();
-  if (viewer.gui.__folders["Scene"]) { viewer.gui.__folders["Scene"].close(); }
-  var rec = viewer.animator && viewer.animator.folder && viewer.animator.folder.__folders["default"];
-  if (rec && rec.__folders["Recording"]) { rec.__folders["Recording"].close(); }
-  if (__CONTROLS__) { viewer.gui.open(); } else { viewer.gui.close(); }   // the panel folded unless asked for
-  viewer.set_3d_pane_size();
-  window.kr5viewers = window.kr5viewers || {};
-  var known = window.kr5viewers[id] || {panes: []};
-  known.panes.push({viewer: viewer, pane: pane});
-  window.kr5viewers[id] = {viewer: viewer, decode: decode, panes: known.panes};   // viewer: the latest
-  }
-})();"""
-
-# After the viewer script: start the views above it on the page that were waiting for it.
-_PENDING_JS = "(window.kr5pending || []).splice(0).forEach(function(boot) { boot(); });"
-
-_PUSH_JS = r"""(function(){ var v = (window.kr5viewers || {})["__ID__"]; if (!v) { return; }
-  v.panes = v.panes.filter(function(p) { return p.pane.isConnected; });   // outputs gone from the page
-  var cmds = __CMDS__;
-  v.panes.forEach(function(p) {
-    for (var i = 0; i < cmds.length; i++) { p.viewer.handle_command_bytearray(v.decode(cmds[i])); } });
-  var text = __READOUT__;
-  if (text !== null) { document.querySelectorAll('.kr5-readout[data-kr5-view="__ID__"]').forEach(
-    function(r) { r.textContent = text; }); }
-})();"""
-
-
-def reset_page():
-    """Put the viewer script into the page again with the next view shown (e.g. after the
-    output that carried it was cleared)."""
-    global _SCRIPT_SENT, _SCRIPT_CELL
-    _SCRIPT_SENT, _SCRIPT_CELL = False, None
-
-
-class _Channel:
-    """An ipywidgets Output that carries small scripts from the kernel to shown views."""
-
-    def __init__(self, widgets):
-        from IPython.display import display
-
-        self.out = widgets.Output(layout=widgets.Layout(height="0px", overflow="hidden"))
-        self.pending = {}
-        self.displayed = False
-        self._display = display
-
-    def send(self, view_id, packed_list, readout=None):
-        from IPython.display import HTML
-
-        if not self.displayed:
-            return
-        cmds = "[" + ",".join('"' + base64.b64encode(p).decode("ascii") + '"' for p in packed_list) + "]"
-        text = json.dumps(readout).replace("</", "<\\/")
-        js = _PUSH_JS.replace("__ID__", view_id).replace("__CMDS__", cmds).replace("__READOUT__", text)
-        with self.out:
-            self.out.clear_output(wait=True)
-            self._display(HTML(f"<script>{js}</script>"))
-
-
-_CHANNEL = None
-
-
-def _page_channel():
-    """The kernel's channel to the page, or None outside a notebook kernel."""
-    global _CHANNEL
-    try:
-        from IPython import get_ipython
-
-        ip = get_ipython()
-        if ip is None or not hasattr(ip, "kernel"):
-            return None
-        import ipywidgets as widgets
-    except ImportError:
-        return None
-    if _CHANNEL is None:
-        _CHANNEL = _Channel(widgets)
-    return _CHANNEL
 
 
 def _union(spans):
@@ -1945,37 +1679,3 @@ def simulate(moves, start_deg=HOME_DEG, view=None, name="kr5", display=True, tar
     if display and _in_kernel():
         view.show()
     return view, motion
-
-
-def _cell_of_request():
-    """(cell id, ids of cells deleted since) of the cell being run, as JupyterLab and other
-    front ends send them with each execute request; (None, []) when unknown."""
-    try:
-        from IPython import get_ipython
-
-        ip = get_ipython()
-        meta = ip.kernel.get_parent().get("metadata", {}) if ip is not None and hasattr(ip, "kernel") else {}
-        return meta.get("cellId"), list(meta.get("deletedCells") or [])
-    except Exception:          # an older kernel without get_parent: behave as if unknown
-        return None, []
-
-
-def _execution_count():
-    """The number of the cell being run (None outside IPython)."""
-    try:
-        from IPython import get_ipython
-
-        ip = get_ipython()
-        return None if ip is None else ip.execution_count
-    except ImportError:
-        return None
-
-
-def _in_kernel():
-    try:
-        from IPython import get_ipython
-
-        ip = get_ipython()
-        return ip is not None and hasattr(ip, "kernel")
-    except ImportError:
-        return False
