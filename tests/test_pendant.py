@@ -1,5 +1,7 @@
 """The teach pendant of chapter 11, driven from Python: under nbval a widget's callbacks run only
 for the initial value, so its buttons are clicked here."""
+import time
+
 import numpy as np
 import pytest
 
@@ -171,3 +173,84 @@ def test_the_panel_widget_carries_the_page_channel(monkeypatch):
     import umsgpack
     shown = [umsgpack.unpackb(p) for k, p in pen.view._cmds.items() if k == ("p", "/kr5_dh", "visible")]
     assert shown and shown[0]["value"] is True
+
+
+# --- the pendant driven through the page, in JupyterLab and headless Chromium -----------------------
+
+PENDANT_NOTEBOOK = {
+    "cells": [{"cell_type": "code", "metadata": {}, "execution_count": None, "outputs": [],
+               "source": "from kr5lib.pendant import Pendant, PendantPanel\n"
+                         "panel = PendantPanel(Pendant())\npanel.show()"}],
+    "metadata": {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"}},
+    "nbformat": 4, "nbformat_minor": 5,
+}
+
+# what a student's hand does, through the page's own elements: a click on a button, a value typed
+# into a number field (then Enter), a choice in a drop-down; and what the page shows in its status
+PAGE_JS = r"""
+window.kr5pen = {
+  button: function(text) { return Array.from(document.querySelectorAll('.jp-Notebook button'))
+      .filter(function(b) { return b.textContent.trim() === text; })[0]; },
+  click: function(text) { var b = kr5pen.button(text); b.scrollIntoView({block: 'center'}); b.click(); return true; },
+  field: function(label) { return Array.from(document.querySelectorAll('.jp-Notebook .widget-inline-hbox'))
+      .filter(function(w) { var l = w.querySelector('label'); return l && l.textContent.trim() === label; })[0]; },
+  type: function(label, value) { var input = kr5pen.field(label).querySelector('input');
+      input.focus(); input.value = String(value);
+      input.dispatchEvent(new Event('input', {bubbles: true}));
+      input.dispatchEvent(new KeyboardEvent('keydown', {key: 'Enter', keyCode: 13, bubbles: true}));
+      input.dispatchEvent(new Event('change', {bubbles: true})); input.blur(); return true; },
+  choose: function(label, value) { var s = kr5pen.field(label).querySelector('select');
+      s.value = value; s.dispatchEvent(new Event('change', {bubbles: true})); return true; },
+  status: function() { var h = Array.from(document.querySelectorAll('.jp-Notebook .widget-html'))
+      .filter(function(w) { return w.textContent.indexOf('S ') >= 0 && w.querySelector('ol'); })[0];
+      if (!h) { return null; } var span = h.querySelector('span');
+      return {text: h.textContent, points: Array.from(h.querySelectorAll('li')).map(function(l) { return l.textContent; }),
+              color: span ? getComputedStyle(span).color : null}; }
+};
+true"""
+
+
+@pytest.mark.browser
+@pytest.mark.notebooks
+def test_the_pendant_records_removes_and_refuses_through_the_page(tmp_path):
+    """Clicked and typed into in JupyterLab: a PTP and a LIN recorded with their own speeds, the
+    last one removed, a bad PTP speed refused at once, naming the point, in red."""
+    import json
+
+    import browser
+
+    (tmp_path / "pendant.ipynb").write_text(json.dumps(PENDANT_NOTEBOOK))
+    with browser.jupyterlab_page(tmp_path, "pendant.ipynb") as page:
+        page.eval("window.jupyterapp.commands.execute('notebook:run-all-cells')")
+        page.wait_for("document.querySelectorAll('.jp-Notebook button').length >= 12", timeout=180)
+        page.eval(PAGE_JS)
+        page.wait_for("kr5pen.status() !== null", timeout=60)
+
+        def status_shows(text, timeout=60):
+            page.wait_for(f"(kr5pen.status() || {{text: ''}}).text.indexOf({json.dumps(text)}) >= 0", timeout=timeout)
+            return page.eval("kr5pen.status()")
+
+        assert status_shows("wrist singularity")["points"] == []          # empty, and it says why at HOME
+        page.eval("kr5pen.click('A5 to 30 deg')")
+        page.wait_for("(kr5pen.status() || {text: 'wrist singularity'}).text.indexOf('wrist singularity') < 0")
+        page.eval("kr5pen.click('+')")                                   # A1 + 10
+        page.eval("kr5pen.type('PTP %', 40)")
+        time.sleep(1.0)
+        page.eval("kr5pen.click('record point')")
+        st = status_shows("recorded P1: PTP at 40 %")
+        assert st["color"] == "rgb(26, 127, 55)" and len(st["points"]) == 1   # green: done
+        page.eval("kr5pen.click('+')")
+        page.eval("kr5pen.choose('record as', 'LIN')")
+        page.eval("kr5pen.type('LIN m/s', 0.3)")
+        time.sleep(1.0)
+        page.eval("kr5pen.click('record point')")
+        st = status_shows("recorded P2: LIN at 0.3 m/s")
+        assert [p.split(" [")[0] + " at " + p.split(" at ")[-1] for p in st["points"]] == ["PTP at 40 %", "LIN at 0.3 m/s"]
+        page.eval("kr5pen.click('remove last point')")
+        assert len(status_shows("removed P2")["points"]) == 1
+        page.eval("kr5pen.choose('record as', 'PTP')")
+        page.eval("kr5pen.type('PTP %', 0.1)")
+        time.sleep(1.0)
+        page.eval("kr5pen.click('record point')")
+        st = status_shows("not recorded: P2 (PTP): speed 0.1 % is outside 1..100 %")
+        assert st["color"] == "rgb(187, 0, 0)" and len(st["points"]) == 1   # red: refused, nothing added
