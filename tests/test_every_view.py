@@ -43,6 +43,22 @@ def state():
     shutil.rmtree(tmp, ignore_errors=True)
 
 
+def open_page(page, url, timeout_s=300, settle_s=3.0):
+    """Load url and wait until every view on it has started (or the time is up): a chapter's page
+    of several MB with a dozen WebGL viewers takes a while on a loaded machine."""
+    page.call("Page.navigate", url=url)
+    deadline = time.monotonic() + timeout_s
+    while page.evaluate("document.readyState") != "complete":
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"{url} did not load within {timeout_s} s")
+        time.sleep(0.5)
+    started = ("Array.from(document.querySelectorAll('.kr5-view')).every(function(v) {"
+               " return v.firstElementChild && v.firstElementChild.getAttribute('data-kr5') === 'on'; })")
+    while not page.evaluate(started) and time.monotonic() < deadline:
+        time.sleep(0.5)
+    time.sleep(settle_s)
+
+
 def drawn_pixels(img):
     a = np.asarray(img).astype(int)
     return int(((a.max(axis=-1) - a.min(axis=-1)) > 60).sum())
@@ -76,23 +92,28 @@ def test_every_3d_output_of_the_chapter_draws(chapter, page, state, tmp_path):
         pytest.skip(f"{chapter} has no 3D view")        # a chapter of plots only: nothing to check here
     html_path = tmp_path / f"{chapter}.html"
     html_path.write_text(text, encoding="utf-8")
+    (tmp_path / site._STUB).parent.mkdir()
+    (tmp_path / site._STUB).write_text("/* what the site puts here: no script from the network */\n")
     page.events.clear()
-    page.open(html_path.resolve().as_uri(), settle_s=3.0)
-    found = panes(page)
-    blank = []
-    for v in found:
-        where = f"{chapter} {cell_of(text, v['k'])} view {v['k']} (#{v['id']})"
-        if not (v["on"] and v["canvases"]):
-            blank.append(f"{where}: {v['canvases']} canvases, viewer started: {v['on']}")
-            continue
-        page.evaluate(f"document.querySelectorAll('.kr5-view')[{v['k']}].scrollIntoView()")
-        time.sleep(0.6)
-        data = page.call("Page.captureScreenshot", format="png", captureBeyondViewport=True,
-                         clip={"x": v["x"], "y": v["y"], "width": v["w"], "height": v["h"], "scale": 1})["data"]
-        img = Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB")
-        img.save(tmp_path / f"view{v['k']}.png")
-        if drawn_pixels(img) < MIN_DRAWN_PX:
-            blank.append(f"{where}: draws only background ({drawn_pixels(img)} coloured px)")
+    try:
+        open_page(page, html_path.resolve().as_uri())
+        found = panes(page)
+        blank = []
+        for v in found:
+            where = f"{chapter} {cell_of(text, v['k'])} view {v['k']} (#{v['id']})"
+            if not (v["on"] and v["canvases"]):
+                blank.append(f"{where}: {v['canvases']} canvases, viewer started: {v['on']}")
+                continue
+            page.evaluate(f"document.querySelectorAll('.kr5-view')[{v['k']}].scrollIntoView()")
+            time.sleep(0.6)
+            data = page.call("Page.captureScreenshot", format="png", captureBeyondViewport=True,
+                             clip={"x": v["x"], "y": v["y"], "width": v["w"], "height": v["h"], "scale": 1})["data"]
+            img = Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB")
+            img.save(tmp_path / f"view{v['k']}.png")
+            if drawn_pixels(img) < MIN_DRAWN_PX:
+                blank.append(f"{where}: draws only background ({drawn_pixels(img)} coloured px)")
+    finally:
+        page.call("Page.navigate", url="about:blank")     # its viewers draw every frame: stop them
     ids = [v["id"] for v in found]
     twice = sorted({i for i in ids if ids.count(i) > 1})
     assert not blank and not twice, (f"blank 3D outputs: {blank}; element ids in the page twice: {twice}; "
