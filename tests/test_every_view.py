@@ -32,6 +32,7 @@ pytestmark = [pytest.mark.browser, pytest.mark.notebooks]
 @pytest.fixture(scope="module")
 def page():
     page = Page(width=1100, height=900)
+    page.devtools.ws.settimeout(300)      # a page of a dozen viewers keeps its main thread busy a while
     yield page
     page.close()
 
