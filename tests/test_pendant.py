@@ -215,6 +215,7 @@ true"""
 def test_the_pendant_records_removes_and_refuses_through_the_page(tmp_path):
     """Clicked and typed into in JupyterLab: a PTP and a LIN recorded with their own speeds, the
     last one removed, a bad PTP speed refused at once, naming the point, in red."""
+    import base64
     import json
 
     import browser
@@ -254,3 +255,5 @@ def test_the_pendant_records_removes_and_refuses_through_the_page(tmp_path):
         page.eval("kr5pen.click('record point')")
         st = status_shows("not recorded: P2 (PTP): speed 0.1 % is outside 1..100 %")
         assert st["color"] == "rgb(187, 0, 0)" and len(st["points"]) == 1   # red: refused, nothing added
+        shot = page.call("Page.captureScreenshot", format="png", captureBeyondViewport=True)["data"]
+        (tmp_path / "pendant.png").write_bytes(base64.b64decode(shot))          # to look at when it fails
