@@ -105,10 +105,14 @@ def test_every_3d_output_of_the_chapter_draws(chapter, page, state, tmp_path):
             if not (v["on"] and v["canvases"]):
                 blank.append(f"{where}: {v['canvases']} canvases, viewer started: {v['on']}")
                 continue
-            page.evaluate(f"document.querySelectorAll('.kr5-view')[{v['k']}].scrollIntoView()")
+            # in the window (a view is shorter than it): a shot of the visible part only, which
+            # spares Chromium laying out and drawing the whole page of viewers for each shot
+            at = page.evaluate(f"""(function(){{ var v = document.querySelectorAll('.kr5-view')[{v['k']}];
+                v.scrollIntoView({{block: 'center'}}); var r = v.getBoundingClientRect();
+                return {{x: r.left + window.scrollX, y: r.top + window.scrollY}}; }})()""")
             time.sleep(0.6)
-            data = page.call("Page.captureScreenshot", format="png", captureBeyondViewport=True,
-                             clip={"x": v["x"], "y": v["y"], "width": v["w"], "height": v["h"], "scale": 1})["data"]
+            data = page.call("Page.captureScreenshot", format="png", captureBeyondViewport=False,
+                             clip={"x": at["x"], "y": at["y"], "width": v["w"], "height": v["h"], "scale": 1})["data"]
             img = Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB")
             img.save(tmp_path / f"view{v['k']}.png")
             if drawn_pixels(img) < MIN_DRAWN_PX:
