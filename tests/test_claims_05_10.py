@@ -9,7 +9,7 @@ import nbformat
 import numpy as np
 import pytest
 
-from kr5lib import dynamics, kuka, model, trajectory, velocity
+from kr5lib import dynamics, kuka, meshes, model, trajectory, velocity
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -118,7 +118,7 @@ def test_10_trapezoid_jump_and_cycloid_rate():
 
 def test_10_masses_127_kg_and_the_density():
     assert "127 kg" in CH10 and "1340 kg/m³" in CH10
-    total = sum(mass for mass, _, _ in model.link_inertials().values())
+    total = sum(mass for mass, _, _ in meshes.link_inertials().values())
     assert np.isclose(total, 127.0, atol=1e-3)
 
 

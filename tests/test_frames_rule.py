@@ -15,6 +15,11 @@ from kr5lib import kuka
 LIB = Path(__file__).resolve().parents[1] / "kr5lib"
 #: the one module that composes frames
 ALLOWED = {"kuka.py"}
+#: lines elsewhere that match a shape but compose no tool or base, each with its reason
+NOT_FRAMES = {
+    ("velocity.py", "adjoint(np.linalg.inv(T)) @ space_jacobian"):
+        "Modern Robotics' body Jacobian J_b = [Ad_{T^-1}] J_s, the textbook formula the chapter teaches",
+}
 
 PATTERNS = {
     "an inverted matrix in a product": re.compile(r"linalg\.inv\([^\n]*@|@[^\n]*linalg\.inv\("),
@@ -59,6 +64,8 @@ def test_only_kuka_composes_tool_and_base():
         if str(path.relative_to(LIB)) in ALLOWED:
             continue
         for n, what, line in hand_compositions(path.read_text(encoding="utf-8")):
+            if any(path.name == f and text in line for f, text in NOT_FRAMES):
+                continue
             found.append(f"{path.relative_to(LIB.parent)}:{n}: {what}: {line}")
     assert not found, "compose through kr5lib.kuka instead:\n" + "\n".join(found)
 

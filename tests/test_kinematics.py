@@ -478,7 +478,7 @@ def test_only_kuka_chooses_s_and_t(monkeypatch):
             cases.append((pose, S, T, q))
     for pose, S, T, q in cases:
         np.testing.assert_allclose(solve_pose(pose, S, T, near=q), q, atol=1e-4)
-        np.testing.assert_allclose(pm._solve_pose(pose, S, T, np.eye(4), np.eye(4), "X:1", q), q, atol=1e-4)
+        np.testing.assert_allclose(pm._solve_pose(pose, S, T, None, None, "X:1", q), q, atol=1e-4)
     monkeypatch.setattr(kuka, "DAT_TOL_DEG", 1e-12)
     for pose, S, T, q in cases:
         with pytest.raises(kuka.KinematicsError):

@@ -22,8 +22,8 @@ def _axes(n, seed):
 
 def _column_at(axes, i, point_mm):
     """Column i of the Jacobian of the body point that is at ``point_mm`` (base frame) now, moving with the flange."""
-    F = kuka.forward_matrix(axes)
-    tool = F[:3, :3].T @ (np.asarray(point_mm, dtype=float) - F[:3, 3])
+    point = kuka.pose_to_matrix(np.r_[np.asarray(point_mm, dtype=float), 0.0, 0.0, 0.0])
+    tool = kuka.flange_to_tcp(point, base=kuka.forward(axes))[:3, 3]      # the point in the flange's frame
     return velocity.jacobian(axes, tool_mm=tool)[:, i]
 
 
