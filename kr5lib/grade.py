@@ -49,6 +49,7 @@ import re
 import secrets
 import shutil
 import signal
+import subprocess
 import sys
 import tempfile
 import threading
@@ -57,6 +58,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import sandbox
 from .grading import core, wire
 
 __all__ = ["grade_paths", "main", "DEFAULT_TIMEOUT_S", "DEFAULT_TASK_TIME_S", "DEFAULT_CELL_TIME_S"]
@@ -76,6 +78,14 @@ _CHECK_LINE = re.compile(r"""^\s*grading\.check\(\s*["'](\d\d\.[A-Za-z_]\w*)["']
                          re.MULTILINE)
 _FILE_CHAPTER = re.compile(r"(?:^|[_\-\s.])(\d\d)_")
 _GRACE_S = 3.0
+
+
+#: The note on every result of a run without the sandbox.
+UNSAFE_NOTE = "graded with --unsafe: the kernel ran without the sandbox, as the grader's own user"
+
+
+class SandboxMissing(RuntimeError):
+    """The sandbox cannot be made on this machine (the message says what is missing)."""
 
 
 class Unreadable(Exception):
@@ -328,12 +338,15 @@ _KERNEL_PIDS: set[int] = set()          # the kernels running now (in every job)
 _KERNEL_LOCK = threading.Lock()
 
 
-def kernel_env(tmp: Path, token: str) -> dict:
-    """The whole environment of a student's kernel: nothing of the grader's but PATH and LANG."""
+def kernel_env(tmp: Path, token: str | None) -> dict:
+    """The whole environment of a student's kernel: nothing of the grader's but PATH and LANG, and
+    nothing that says it is being graded (``token`` marks the kernel's processes in an unsafe run,
+    where the grader must find them among its own)."""
     env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "LANG": os.environ.get("LANG", "C.UTF-8"),
            "HOME": str(tmp / "home"), "TMPDIR": str(tmp / "tmp"), "MPLBACKEND": "Agg",
-           "PYTHONPATH": str(tmp / "lib"), "PYDEVD_DISABLE_FILE_VALIDATION": "1",
-           core.GRADING_ENV: "1", "KR5_GRADE_RUN": token}
+           "PYTHONPATH": str(tmp / "lib"), "PYDEVD_DISABLE_FILE_VALIDATION": "1"}
+    if token:
+        env["KR5_GRADE_RUN"] = token
     if os.environ.get("KR5_FAST"):
         env["KR5_FAST"] = os.environ["KR5_FAST"]        # the course's short mode, as the tests use it
     for var, sub in (("JUPYTER_CONFIG_DIR", "jupyter/config"), ("JUPYTER_DATA_DIR", "jupyter/data"),
@@ -346,6 +359,39 @@ def kernel_env(tmp: Path, token: str) -> dict:
     return env
 
 
+#: The largest message the grader takes from a kernel (bytes); a larger one is dropped unread.
+MAX_MESSAGE_BYTES = 16 * 2**20
+#: The output of a notebook's cells the grader keeps (characters, for the executed copy).
+MAX_OUTPUT_CHARS = 1_000_000
+
+_CONTEXT = None
+
+
+def _capped_context():
+    """One zmq context whose sockets refuse messages over MAX_MESSAGE_BYTES (zmq drops them
+    before they are read into the grader's memory)."""
+    global _CONTEXT
+    if _CONTEXT is None:
+        import zmq
+
+        class Capped(zmq.Context):
+            def socket(self, *a, **kw):
+                sock = super().socket(*a, **kw)
+                sock.setsockopt(zmq.MAXMSGSIZE, MAX_MESSAGE_BYTES)
+                return sock
+
+        _CONTEXT = Capped()
+    return _CONTEXT
+
+
+def _size(content: dict) -> int:
+    if "text" in content:
+        return len(str(content["text"]))
+    data = content.get("data") or {}
+    return sum(len(v) if isinstance(v, str) else len(json.dumps(v)) for k, v in data.items() if k != wire.MIME) + \
+        sum(len(str(x)) for x in content.get("traceback", []))
+
+
 @dataclass
 class Run:
     """What one execute request did."""
@@ -355,34 +401,86 @@ class Run:
     error: dict | None = None
     cpu_s: float = 0.0
     lost: str = ""                  # why the kernel is gone (died, ignored the interrupt)
+    cut: bool = False               # output was left out (over the cap)
 
 
 class Kernel:
-    """A student's kernel, driven with jupyter_client; killed with everything it started."""
+    """A student's kernel, driven with jupyter_client; killed with everything it started.
 
-    def __init__(self, tmp: Path, env: dict, token: str):
+    With ``sandbox`` set (a :class:`kr5lib.sandbox.Slot`) the kernel runs in the sandbox of
+    :mod:`kr5lib.sandbox`: only its folder writable, kr5lib's copy and the meshes read-only."""
+
+    def __init__(self, tmp: Path, env: dict, token: str | None, sandbox=None, limits=None):
         self.tmp, self.env, self.token = tmp, env, token
+        self.sandbox, self.limits = sandbox, limits
         self.km = self.kc = None
-        self.pid = None
+        self.pid = None             # the process jupyter_client started (bwrap, in the sandbox)
+        self.inner = None           # the kernel itself (in the sandbox: pid 1 of its namespace)
         self.seen: set[int] = set()
 
-    def start(self) -> None:
+    def _manager(self):
         from jupyter_client import KernelManager
+        kernel = self
+
+        class Sandboxed(KernelManager):
+            def format_kernel_cmd(self, extra_arguments=None):
+                argv = super().format_kernel_cmd(extra_arguments)
+                if kernel.sandbox is None:
+                    return argv
+                from . import sandbox
+                meshes = (_ROOT / "meshes").resolve()
+                return sandbox.command(argv, kernel.tmp, kernel.sandbox, kernel.limits,
+                                       readonly=(kernel.tmp / "lib", *([meshes] if meshes.is_dir() else [])))
+
         # IPC sockets in the notebook's own folder: no TCP port another kernel could reach, no warning
-        self.km = KernelManager(kernel_name="python3", connection_file=str(self.tmp / "kernel.json"),
-                                transport="ipc", ip=str(self.tmp / "ipc"))
-        with _KERNEL_LOCK:          # a clean-up running meanwhile must not take the new kernel for an orphan
-            self.km.start_kernel(env=self.env, cwd=str(self.tmp / "work"))
-            self.pid = self.km.provisioner.process.pid
-            _KERNEL_PIDS.add(self.pid)
+        return Sandboxed(kernel_name="python3", connection_file=str(self.tmp / "kernel.json"),
+                         transport="ipc", ip=str(self.tmp / "ipc"))
+
+    def start(self) -> None:
+        self.km = self._manager()
+        self.km.write_connection_file()
+        if self.sandbox is not None:
+            self.sandbox.own(self.tmp / "kernel.json")
+        log = open(self.tmp / "kernel.log", "wb")
+        try:
+            with _KERNEL_LOCK:          # a clean-up running meanwhile must not take the new kernel for an orphan
+                self.km.start_kernel(env=self.env, cwd=str(self.tmp / "work"), stdout=log, stderr=log,
+                                     stdin=subprocess.DEVNULL)
+                self.pid = self.km.provisioner.process.pid
+                _KERNEL_PIDS.add(self.pid)
+        finally:
+            log.close()
         if os.getsid(self.pid) != self.pid:
             self.kill()
             raise RuntimeError("the kernel did not start in a session of its own")
         self.kc = self.km.blocking_client()
+        self.kc.context = _capped_context()
         self.kc.start_channels()
-        self.kc.wait_for_ready(timeout=60)
+        try:
+            self.kc.wait_for_ready(timeout=60)
+        except RuntimeError as e:
+            tail = (self.tmp / "kernel.log").read_bytes()[-400:].decode("utf-8", "replace").strip()
+            raise core.KernelLost(f"the kernel did not start ({e})" + (f": {tail}" if tail else "")) from None
+        self.inner = self.pid
+        if self.sandbox is not None:
+            import psutil
+            try:
+                kids = psutil.Process(self.pid).children()
+                self.inner = kids[0].pid if kids else None
+            except psutil.Error:
+                self.inner = None
         # The kernel has read its key: without the file no other notebook's code can sign messages to it.
         Path(self.km.connection_file).unlink(missing_ok=True)
+
+    def interrupt(self) -> None:
+        """SIGINT to the kernel itself (in the sandbox not to bwrap, which would end on it)."""
+        if self.sandbox is None:
+            self.km.interrupt_kernel()
+        elif self.inner is not None:
+            try:
+                os.kill(self.inner, signal.SIGINT)
+            except OSError:
+                pass
 
     def _cpu(self) -> float:
         import psutil
@@ -401,8 +499,9 @@ class Kernel:
         run = Run()
         msg_id = self.kc.execute(code, store_history=False, allow_stdin=False, stop_on_error=False)
         t0, c0 = time.monotonic(), self._cpu()
-        interrupted_at = None
+        interrupted_at = replied_at = None
         next_poll = 0.0
+        kept = 0
         while True:
             try:
                 msg = self.kc.get_iopub_msg(timeout=0.05)
@@ -417,12 +516,32 @@ class Kernel:
                     out.pop("transient", None)
                     if kind == "error":
                         run.status = "error" if interrupted_at is None else "interrupted"
-                        run.error = {"ename": content.get("ename", ""), "evalue": content.get("evalue", ""),
-                                     "traceback": content.get("traceback", [])}
-                    if len(run.outputs) < 200:
+                        run.error = {"ename": str(content.get("ename", ""))[:200],
+                                     "evalue": str(content.get("evalue", ""))[:2000],
+                                     "traceback": [str(x)[:2000] for x in content.get("traceback", [])[:50]]}
+                    reply = kind == "display_data" and wire.MIME in (content.get("data") or {})
+                    size = _size(content)
+                    if reply or (kept + size <= MAX_OUTPUT_CHARS and len(run.outputs) < 200):
                         run.outputs.append(out)
+                        kept += 0 if reply else size
+                    else:
+                        run.cut = True
+                    del out, content
+                msg = None
                 continue
+            msg = None
             now = time.monotonic()
+            if replied_at is None:
+                try:
+                    while True:
+                        rep = self.kc.get_shell_msg(timeout=0)
+                        if rep.get("parent_header", {}).get("msg_id") == msg_id:
+                            replied_at = now
+                except queue.Empty:
+                    pass
+            elif now - replied_at > 1.0:
+                run.cut = True          # the idle message was lost with a message too large to take
+                break
             if now < next_poll:
                 continue
             next_poll = now + 0.1
@@ -431,7 +550,7 @@ class Kernel:
                 run.status, run.lost = "lost", "the kernel died (a crash, or os._exit)"
                 return run
             if interrupted_at is None and (run.cpu_s > cpu_limit_s or now - t0 > wall_limit_s):
-                self.km.interrupt_kernel()
+                self.interrupt()
                 interrupted_at = now
                 run.status = "interrupted"
             elif interrupted_at is not None and now - interrupted_at > _GRACE_S:
@@ -447,6 +566,9 @@ class Kernel:
         import psutil
         pid = self.pid
         if pid is None:
+            return
+        if self.sandbox is not None:
+            self._kill_sandbox()
             return
         try:
             self.seen.update(k.pid for k in psutil.Process(pid).children(recursive=True))
@@ -506,6 +628,27 @@ class Kernel:
             pass
         self.pid = None
 
+    def _kill_sandbox(self) -> None:
+        """The kernel is pid 1 of its PID namespace: killing it kills every process of the namespace."""
+        if self.inner is not None:
+            try:
+                os.kill(self.inner, signal.SIGKILL)
+            except OSError:
+                pass
+        if self.kc is not None:
+            self.kc.stop_channels()
+        try:
+            self.km.shutdown_kernel(now=True)
+        except Exception:
+            pass
+        try:
+            self.km.cleanup_resources()
+        except Exception:
+            pass
+        with _KERNEL_LOCK:
+            _KERNEL_PIDS.discard(self.pid)
+        self.pid = self.inner = None
+
 
 def _safe_cpu(p) -> float:
     try:
@@ -536,6 +679,8 @@ class Options:
     timeout_s: float = DEFAULT_TIMEOUT_S
     task_time_s: float = DEFAULT_TASK_TIME_S
     cell_time_s: float = DEFAULT_CELL_TIME_S
+    unsafe: bool = False            # kernels run without the sandbox (and every result says so)
+    memory_bytes: int = sandbox.DEFAULT_MEMORY_BYTES
 
 
 class Session:
@@ -543,15 +688,22 @@ class Session:
 
     def __init__(self, tmp: Path, cells: list, opts: Options, deadline: float):
         self.tmp, self.cells, self.opts, self.deadline = tmp, cells, opts, deadline
-        self.token = secrets.token_hex(8)
+        self.token = secrets.token_hex(8) if opts.unsafe else None
         self.env = kernel_env(tmp, self.token)
         (tmp / "work").mkdir(exist_ok=True)
+        self.slot = self.limits = None
+        if not opts.unsafe:
+            self.slot = sandbox.Slot()
+            self.limits = sandbox.Limits(memory_bytes=opts.memory_bytes,
+                                         cpu_s=int(opts.timeout_s + 60))
+            self.slot.own(tmp, *[p for p in tmp.rglob("*") if p.is_dir() and "lib" not in p.relative_to(tmp).parts])
         self.kernel = None
         self.skip: set[int] = set()          # cells that killed or hung the kernel
         self.errors: list[dict] = []
         self.lost: list[dict] = []
         self.stopped: list[dict] = []        # cells interrupted for time
         self.outputs: dict[int, list] = {}
+        self.cut: list[int] = []             # cells whose output was not all kept
         self.restarts = 0
 
     def left(self) -> float:
@@ -562,7 +714,7 @@ class Session:
         restarted without that cell (up to MAX_RESTARTS times)."""
         while True:
             self.close()
-            self.kernel = Kernel(self.tmp, self.env, self.token)
+            self.kernel = Kernel(self.tmp, self.env, self.token, self.slot, self.limits)
             self.kernel.start()
             errors, again = [], False
             for i, cell in enumerate(self.cells):
@@ -570,9 +722,11 @@ class Session:
                     continue
                 if self.left() <= 0:
                     raise TimeoutError(f"the notebook ran out of its {self.opts.timeout_s:g} s while cell {i + 1} ran")
-                run = self.kernel.execute(cell.source, self.opts.cell_time_s,
+                run = self.kernel.execute(_without_checks(cell.source), self.opts.cell_time_s,
                                           min(3 * self.opts.cell_time_s, max(self.left(), 1)))
                 self.outputs.setdefault(i, run.outputs)
+                if run.cut and i + 1 not in self.cut:
+                    self.cut.append(i + 1)
                 if run.status == "lost":
                     self.skip.add(i)
                     self.lost.append({"cell": i + 1, "ename": "KernelLost", "evalue": run.lost})
@@ -592,10 +746,18 @@ class Session:
                 self.errors = errors
                 raise core.KernelLost(f"the kernel was lost {self.restarts} times")
 
-    def close(self) -> None:
+    def close(self, last: bool = False) -> None:
         if self.kernel is not None:
             self.kernel.kill()
             self.kernel = None
+        if last and self.slot is not None:
+            self.slot.release()
+
+
+def _without_checks(source: str) -> str:
+    """A cell as the grader runs it: each ``grading.check(...)`` line becomes ``pass`` (the grader
+    checks every task itself, and the kernel is not told it is being graded)."""
+    return _CHECK_LINE.sub(lambda m: m.group(0)[: len(m.group(0)) - len(m.group(0).lstrip())] + "pass", source)
 
 
 def _cell_error(i: int, err: dict) -> dict:
@@ -704,7 +866,9 @@ def grade_one(sub: Submission, masters: dict, lib: Library, opts: Options, save_
     import nbformat
     t0 = time.monotonic()
     out = {"notebook": sub.path, "student": None, "chapter": None, "score": 0, "max": 0, "tasks": [],
-           "errors": [], "notes": [], "reason": None, "seconds": 0.0}
+           "errors": [], "notes": [], "reason": None, "seconds": 0.0, "unsafe": opts.unsafe}
+    if opts.unsafe:
+        out["notes"].append(UNSAFE_NOTE)
     key = f"{id(out)}:{sub.path}"
     lib.begin(key)
     try:
@@ -799,11 +963,15 @@ def _grade_in_kernel(nb, tasks, exprs, opts: Options, out: dict, lib: Library) -
                     if session.left() <= 0 and reason is None:
                         reason = f"not checked: the notebook ran out of its {opts.timeout_s:g} s"
                 out["errors"] = sorted(session.errors + session.stopped, key=lambda e: e["cell"]) + session.lost
+                if session.cut:
+                    out["notes"].append(f"output cut: cell(s) {', '.join(map(str, session.cut))} printed more than "
+                                        f"the {MAX_OUTPUT_CHARS:,} characters the grader keeps of a notebook (or a "
+                                        f"message over {MAX_MESSAGE_BYTES // 2**20} MB); the rest was not kept")
                 for i, outs in session.outputs.items():
                     nb.cells[i].outputs = [_as_output(o) for o in outs]
                 _annotate(nb, rows)
             finally:
-                session.close() if "session" in locals() else None
+                session.close(last=True) if "session" in locals() else None
         finally:
             _make_writable(tmp)
     return rows
@@ -880,6 +1048,12 @@ def grade_paths(paths, masters_dir=None, opts: Options | None = None, jobs: int 
                 progress=None) -> list[dict]:
     """Grade the notebooks at ``paths`` (all read before the first runs); one dict each, in order."""
     opts = opts or Options()
+    if not opts.unsafe:
+        why = sandbox.missing()
+        if why:
+            raise SandboxMissing(f"cannot grade in the sandbox: {why}. Install bubblewrap and util-linux "
+                                 "(make install names the system step), or give --unsafe to grade without it "
+                                 "(every result is then marked unsafe)")
     subs = read_all(paths)
     lib = _lib()
     masters = read_masters(masters_dir if masters_dir is not None else _ROOT / "solutions")
@@ -894,7 +1068,7 @@ def grade_paths(paths, masters_dir=None, opts: Options | None = None, jobs: int 
             r = grade_one(subs[i], masters, lib, opts, save_dir, taken)
         except Exception as e:      # the grader goes on with the next notebook, whatever happened
             r = {"notebook": subs[i].path, "student": None, "chapter": None, "score": 0, "max": 0, "tasks": [],
-                 "errors": [], "notes": [], "seconds": 0.0,
+                 "errors": [], "notes": [UNSAFE_NOTE] if opts.unsafe else [], "seconds": 0.0, "unsafe": opts.unsafe,
                  "reason": f"the grader failed on it: {type(e).__name__}: {_first_line(e)}"}
         results[i] = r
         with lock:
@@ -980,8 +1154,18 @@ def main(argv=None) -> int:
                    help=f"CPU seconds the student's function may use in one task (default {DEFAULT_TASK_TIME_S:g})")
     p.add_argument("--cell-time", type=float, default=DEFAULT_CELL_TIME_S, metavar="S",
                    help=f"CPU seconds one cell may use while the notebook runs (default {DEFAULT_CELL_TIME_S:g})")
+    p.add_argument("--memory", type=float, default=sandbox.DEFAULT_MEMORY_BYTES / 2**20, metavar="MB",
+                   help=f"the memory (address space) a kernel may use, in MB (default {sandbox.DEFAULT_MEMORY_BYTES // 2**20})")
+    p.add_argument("--unsafe", action="store_true",
+                   help="grade without the sandbox where bubblewrap or user namespaces are missing "
+                        "(the kernels then run as the grader's own user; every result is marked unsafe)")
     args = p.parse_args(argv)
-    opts = Options(args.timeout, args.task_time, args.cell_time)
+    opts = Options(args.timeout, args.task_time, args.cell_time, args.unsafe, int(args.memory * 2**20))
+    if not args.unsafe and sandbox.missing():
+        print(f"python -m kr5lib.grade: cannot grade in the sandbox: {sandbox.missing()}.\n"
+              "Install bubblewrap and util-linux (see make install's system step), or give --unsafe to grade "
+              "without the sandbox (every result is then marked unsafe).", file=sys.stderr)
+        return 2
     _become_subreaper()
     _lib()
     sys.meta_path.insert(0, _NoLateImports)
