@@ -779,8 +779,9 @@ def _strip_ansi(s: str) -> str:
 class Proxy:
     """The student's function as a checker sees it: each call runs in the kernel on plain data."""
 
-    def __init__(self, session: Session, expression: str, limit_s: float, why_missing: str):
+    def __init__(self, session: Session, expression: str, limit_s: float, why_missing: str, forbid: tuple = ()):
         self.session, self.expression, self.limit_s = session, expression, limit_s
+        self.forbid = tuple(forbid)
         self.why_missing = why_missing
         self.used_s = self.wall_s = 0.0
         self.lost = False
@@ -790,7 +791,7 @@ class Proxy:
         if kernel is None:
             raise core.KernelLost("the kernel is gone")
         code = (f"__import__('kr5lib.grading.wire', fromlist=['serve']).serve("
-                f"{self.expression!r}, {wire.dumps(args)!r}, {wire.dumps(dict(kwargs))!r})")
+                f"{self.expression!r}, {wire.dumps(args)!r}, {wire.dumps(dict(kwargs))!r}, {self.forbid!r})")
         left = self.limit_s - self.used_s
         t0 = time.monotonic()
         run = kernel.execute(code, max(left, 0.05), max(3 * left, 10.0))
@@ -941,7 +942,7 @@ def _grade_in_kernel(nb, tasks, exprs, opts: Options, out: dict, lib: Library) -
                         rows.append(core.Result(t.id, t.title, 0, t.points, core.NOT_CHECKED,
                                                 "the master copy has no check cell for this task"))
                         continue
-                    proxy = Proxy(session, expr, opts.task_time_s, _why_missing(session.errors, session.lost))
+                    proxy = Proxy(session, expr, opts.task_time_s, _why_missing(session.errors, session.lost), t.forbid)
                     try:
                         r = core._run(t, proxy)
                     except core.KernelLost as e:

@@ -18,13 +18,14 @@ def _axes_cases(n, seed):
     return [kuka.HOME.tolist()] + rng.uniform(np.maximum(lo, -170), np.minimum(hi, 170), (n, 6)).round(1).tolist()
 
 
-@task("02.kuka_to_dh", points=1, title="controller axis angles to DH joint angles, Table 4.2")
+@task("02.kuka_to_dh", points=1, title="controller axis angles to DH joint angles, Table 4.2", forbid=("kr5lib.kuka",))
 def _check_kuka_to_dh(answer):
     for axes in _axes_cases(3, 201):
         expect_close(f"kuka_to_dh({axes})", answer(list(axes)), np.degrees(kuka.axes_to_dh(axes)), atol=1e-9)
 
 
-@task("02.flange_position", points=2, title="the flange position X, Y, Z of the KR 5 arc, eq. 2.1 and Table 4.2")
+@task("02.flange_position", points=2, title="the flange position X, Y, Z of the KR 5 arc, eq. 2.1 and Table 4.2",
+      forbid=("kr5lib.kuka",))
 def _check_flange_position(answer):
     for axes in _axes_cases(4, 202):
         expected = kuka.forward(axes)[:3]
@@ -39,7 +40,8 @@ def _check_flange_position(answer):
             raise
 
 
-@task("02.abc_angles", points=2, title="the A, B, C angles of a rotation matrix, eq. 4.7 inverted")
+@task("02.abc_angles", points=2, title="the A, B, C angles of a rotation matrix, eq. 4.7 inverted",
+      forbid=("kr5lib.kuka",))
 def _check_abc_angles(answer):
     rng = case_rng(203)
     abc = [[0.0, 0.0, 0.0], [90.0, 0.0, 0.0], [0.0, 45.0, 0.0], [0.0, 0.0, -30.0]]

@@ -41,7 +41,7 @@ def _same_rows(call, got, expected, atol):
     raise Mismatch(f"{call} should be (in either order) {show(expected)}, got {show(g)}")
 
 
-@task("03.elbow_angles", points=1, title="both elbow angles theta2 of eq. 4.3")
+@task("03.elbow_angles", points=1, title="both elbow angles theta2 of eq. 4.3", forbid=("kr5lib.ik",))
 def _check_elbow_angles(answer):
     for x, y, l1, l2 in _inside(2, 301):
         expected = ik.two_r(x, y, l1, l2)[:, 1]
@@ -53,7 +53,8 @@ def _check_elbow_angles(answer):
         _same_rows(f"elbow_angles(x={x:g}, y={y:g}, l1={l1:g}, l2={l2:g})", got, expected, 1e-7)
 
 
-@task("03.two_r_ik", points=2, title="both solutions (theta1, theta2) of the 2R arm, eq. 4.3-4.4")
+@task("03.two_r_ik", points=2, title="both solutions (theta1, theta2) of the 2R arm, eq. 4.3-4.4",
+      forbid=("kr5lib.ik",))
 def _check_two_r_ik(answer):
     # the annulus's two rims, and points where l1 + l2 cos(theta2) < 0 (a plain arctan turns them round)
     edges = [(1.6, 0.0, 1.0, 0.6), (0.0, -0.4, 1.0, 0.6), (0.5, 0.2, 0.6, 1.0), (-0.3, -0.45, 0.6, 1.0)]
@@ -62,7 +63,7 @@ def _check_two_r_ik(answer):
         _same_rows(f"two_r_ik(x={x:g}, y={y:g}, l1={l1:g}, l2={l2:g})", answer(x, y, l1, l2), expected, 1e-7)
 
 
-@task("03.reachable", points=1, title="is the point inside the reachable annulus?")
+@task("03.reachable", points=1, title="is the point inside the reachable annulus?", forbid=("kr5lib.ik",))
 def _check_reachable(answer):
     rng = case_rng(303)
     # both rims (reachable), just outside each, the hole when l2 > l1, and the centre when l1 = l2

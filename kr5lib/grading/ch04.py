@@ -14,6 +14,9 @@ import numpy as np
 from kr5lib import dh, ik, kuka
 from kr5lib.grading.core import Mismatch, case_rng, expect_close, graded, show, task
 
+#: What the chapter's text forbids in every task: the module that holds the answers.
+_IK = ("kr5lib.ik",)
+
 
 def _poses(n, seed):
     rng = case_rng(seed)
@@ -21,14 +24,15 @@ def _poses(n, seed):
     return [[915.0, 0.0, 1120.0, 0.0, 0.0, 0.0]] + kuka.forward(axes).round(3).tolist()
 
 
-@task("04.rotation_abc", points=1, title="the rotation R = Rz(A) Ry(B) Rx(C) of eq. 4.7")
+@task("04.rotation_abc", points=1, title="the rotation R = Rz(A) Ry(B) Rx(C) of eq. 4.7",
+      forbid=_IK + ("kr5lib.kuka.abc_to_matrix", "kr5lib.kuka.pose_to_matrix", "kr5lib.kuka.frame_matrix"))
 def _check_rotation_abc(answer):
     rng = case_rng(401)
     for a, b, c in [(0.0, 0.0, 0.0), (90.0, 0.0, 0.0), (0.0, 90.0, 0.0)] + rng.uniform(-180, 180, (3, 3)).round(1).tolist():
         expect_close(f"rotation_abc({a:g}, {b:g}, {c:g})", answer(a, b, c), kuka.abc_to_matrix([a, b, c]), atol=1e-9)
 
 
-@task("04.wrist_centre", points=2, title="the wrist centre of a flange pose, eq. 4.8 for the KUKA flange")
+@task("04.wrist_centre", points=2, title="the wrist centre of a flange pose, eq. 4.8 for the KUKA flange", forbid=_IK)
 def _check_wrist_centre(answer):
     for pose in _poses(4, 402):
         expected = ik.wrist_centre(kuka._as_dh_frame6(np.array(pose))) * 1000.0
@@ -54,7 +58,8 @@ _ST_CASES = [[0.0, -150.0, 90.0, 0.0, 30.0, 0.0], [0.0, -160.0, 60.0, 0.0, -20.0
              [0.0, -90.0, 90.0, 0.0, -0.5, 0.0], [-0.5, -0.5, 90.0, -0.5, 5.0, -0.5]]
 
 
-@task("04.status_turn", points=2, title="the status S and turn T of a set of axes")
+@task("04.status_turn", points=2, title="the status S and turn T of a set of axes",
+      forbid=_IK + ("kr5lib.kuka.status_turn",))
 def _check_status_turn(answer):
     rng = case_rng(403)
     cases = [kuka.HOME.tolist(), [0.0, -90.0, 90.0, 0.0, -30.0, -10.0], [170.0, -45.0, 5.0, 100.0, 20.0, -200.0]]
@@ -111,7 +116,7 @@ def _closest_cases(rng):
     return cases + real
 
 
-@task("04.closest", points=1, title="the solution closest to the current axes")
+@task("04.closest", points=1, title="the solution closest to the current axes", forbid=_IK + ("kr5lib.kuka.closest",))
 def _check_closest(answer):
     rng = case_rng(404)
     for sols, current, what in _closest_cases(rng):
@@ -167,7 +172,8 @@ def _arm_cases():
 
 
 @task("04.arm_angles", points=2,
-      title="theta1, theta2, theta3 of one branch from the wrist centre (eq. 4.9, 4.3-4.4 with the offsets)")
+      title="theta1, theta2, theta3 of one branch from the wrist centre (eq. 4.9, 4.3-4.4 with the offsets)",
+      forbid=_IK)
 def _check_arm_angles(answer):
     for pw, shoulder, elbow in _arm_cases():
         call = f"arm_angles({pw}, shoulder={shoulder}, elbow={elbow})"
@@ -203,7 +209,8 @@ def _wrist_cases():
     return [(_wrist_matrix(t), flip) for t in thetas for flip in (0, 1)]
 
 
-@task("04.wrist_angles", points=2, title="theta4, theta5, theta6 from R_3^6 (eq. 4.11, corrected), both wrists")
+@task("04.wrist_angles", points=2, title="theta4, theta5, theta6 from R_3^6 (eq. 4.11, corrected), both wrists",
+      forbid=_IK)
 def _check_wrist_angles(answer):
     for R36, flip in _wrist_cases():
         call = f"wrist_angles(R36, flip={flip}) with R36 =\n{show(R36)}\n"

@@ -21,7 +21,7 @@ def _pair(call, got, n=2):
     return got
 
 
-@task("06.cycloid", points=2, title="the cycloid of eq. 4.5 and its velocity, eq. 4.6")
+@task("06.cycloid", points=2, title="the cycloid of eq. 4.5 and its velocity, eq. 4.6", forbid=("kr5lib.trajectory",))
 def _check_cycloid(answer):
     rng = case_rng(501)
     cases = [(60.0, 120.0, 3.0), (-90.0, -120.0, 1.5), (0.0, 45.0, 0.8), (10.0, 10.0, 2.0)]
@@ -38,7 +38,7 @@ def _check_cycloid(answer):
 
 
 @task("06.trapezoid_timing", points=2,
-      title="shortest trapezoid: duration and ramp time, with the triangular case")
+      title="shortest trapezoid: duration and ramp time, with the triangular case", forbid=("kr5lib.trajectory",))
 def _check_trapezoid_timing(answer):
     # both shapes, a negative distance, and the boundary |d| = v^2 / a where they meet
     cases = [(30.0, 38.4, 768.0), (90.0, 192.0, 768.0), (1.0, 100.0, 100.0), (45.0, 365.0, 1460.0),
@@ -55,7 +55,8 @@ def _check_trapezoid_timing(answer):
         expect_close(call + "[1] (the ramp time, s)", got[1], ramp, atol=1e-9)
 
 
-@task("06.ptp_sync", points=2, title="synchronised PTP: the common duration and the leading axis")
+@task("06.ptp_sync", points=2, title="synchronised PTP: the common duration and the leading axis",
+      forbid=("kr5lib.trajectory",))
 def _check_ptp_sync(answer):
     rng = case_rng(503)
     cases = [([-90, -90, 90, 0, 90, 0], [-60, -120, 120, 45, 60, 45], 20.0),
@@ -84,7 +85,7 @@ def _check_ptp_sync(answer):
             raise Mismatch(f"{call}[1] (the leading axis, 0 for A1 ... 5 for A6) {should}, got {show(got[1])}")
 
 
-@task("06.first_violation", points=1, title="the first speed violation: axis and time")
+@task("06.first_violation", points=1, title="the first speed violation: axis and time", forbid=("kr5lib.trajectory",))
 def _check_first_violation(answer):
     t = np.linspace(0.0, 2.0, 201)
     home = np.array(kuka.HOME)

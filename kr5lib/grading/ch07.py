@@ -16,6 +16,9 @@ import numpy as np
 from kr5lib import calibration, cell, kuka, trajectory
 from kr5lib.grading.core import Mismatch, case_rng, expect_close, graded, show, task
 
+#: What the chapter's text forbids in every task: the functions that hold the answers.
+_ANSWERS = ("kr5lib.trajectory.check_limits", "kr5lib.viz.sample_moves")
+
 
 def _cycloid_cases(seed):
     """Sampled cycloidal moves (t, axes) from HOME-like starts to targets, some beyond a limit."""
@@ -49,7 +52,7 @@ def _at_the_limits():
     return cases
 
 
-@task("07.tcp_trace", points=1, title="the TCP trace: flange positions along sampled axes")
+@task("07.tcp_trace", points=1, title="the TCP trace: flange positions along sampled axes", forbid=_ANSWERS)
 def _check_tcp_trace(answer):
     rng = case_rng(601)
     for n in (1, 5, 40):
@@ -59,7 +62,7 @@ def _check_tcp_trace(answer):
                      answer(axes.copy()), expected, atol=1e-6)
 
 
-@task("07.path_length", points=1, title="the length of a sampled TCP path")
+@task("07.path_length", points=1, title="the length of a sampled TCP path", forbid=_ANSWERS)
 def _check_path_length(answer):
     rng = case_rng(602)
     for _ in range(3):
@@ -82,7 +85,8 @@ def _check_path_length(answer):
             raise
 
 
-@task("07.first_range_violation", points=2, title="the first time an axis leaves its range (Table 4.1)")
+@task("07.first_range_violation", points=2, title="the first time an axis leaves its range (Table 4.1)",
+      forbid=_ANSWERS)
 def _check_first_range_violation(answer):
     for t, q, T, target in _at_the_limits() + _cycloid_cases(603):
         bad = [k for k in range(len(t)) if kuka.limit_violations(q[k])]
@@ -109,7 +113,7 @@ def _check_first_range_violation(answer):
                            f"wrong{should}")
 
 
-@task("07.peak_speed_percent", points=2, title="peak axis speeds in percent of Table 4.1")
+@task("07.peak_speed_percent", points=2, title="peak axis speeds in percent of Table 4.1", forbid=_ANSWERS)
 def _check_peak_speed_percent(answer):
     for t, q, T, target in _cycloid_cases(604)[:4]:
         qd = trajectory.cycloid(kuka.HOME, target, T, t).qd          # the exact velocities
@@ -119,7 +123,8 @@ def _check_peak_speed_percent(answer):
                      got, expected, atol=0.01 * np.maximum(expected, 1.0))
 
 
-@task("07.lin_position", points=2, title="the TCP on a LIN at given times: a trapezoid in the path length")
+@task("07.lin_position", points=2, title="the TCP on a LIN at given times: a trapezoid in the path length",
+      forbid=_ANSWERS)
 def _check_lin_position(answer):
     rng = case_rng(605)
     cases = [([800.0, 0.0, 1000.0], [800.0, 300.0, 1000.0], 0.2, 2.3),      # reaches $VEL.CP
@@ -140,7 +145,7 @@ def _check_lin_position(answer):
                      got, expected, atol=1e-6)
 
 
-@task("07.circle_through", points=2, title="the circle of a CIRC: centre, radius and the angle swept")
+@task("07.circle_through", points=2, title="the circle of a CIRC: centre, radius and the angle swept", forbid=_ANSWERS)
 def _check_circle_through(answer):
     rng = case_rng(606)
     cases = [([100.0, 0.0, 0.0], [0.0, 100.0, 0.0], [-100.0, 0.0, 0.0]),      # a half circle
@@ -223,7 +228,8 @@ def _tcp_cases(seed):
     return cases
 
 
-@task("07.tcp_4point", points=2, title="the TCP by the XYZ 4-point method: a least-squares solve")
+@task("07.tcp_4point", points=2, title="the TCP by the XYZ 4-point method: a least-squares solve",
+      forbid=_ANSWERS + ("kr5lib.calibration",))
 def _check_tcp_4point(answer):
     for k, (what, poses, tool, tip) in enumerate(_tcp_cases(607), start=1):
         fit = calibration.tcp_4point(poses, max_condition=np.inf)
@@ -271,7 +277,8 @@ def _base_cases(seed):
     return out
 
 
-@task("07.base_3point", points=2, title="$BASE by the 3-point method: origin, +X, the XY plane")
+@task("07.base_3point", points=2, title="$BASE by the 3-point method: origin, +X, the XY plane",
+      forbid=_ANSWERS + ("kr5lib.calibration",))
 def _check_base_3point(answer):
     for what, p1, p2, p3 in _base_cases(608):
         expected = calibration.base_3point(p1, p2, p3)

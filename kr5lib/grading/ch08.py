@@ -34,7 +34,8 @@ def _cases(seed):
     return cases
 
 
-@task("08.cycloid_points", points=2, title="the end point of every C_PTP step of the cycloid, eq. 4.5")
+@task("08.cycloid_points", points=2, title="the end point of every C_PTP step of the cycloid, eq. 4.5",
+      forbid=("kr5lib.krl",))
 def _check_cycloid_points(answer):
     for q0, qf, T, N in _cases(701):
         call = f"cycloid_points({q0}, {qf}, {T:g}, {N})"
@@ -42,7 +43,8 @@ def _check_cycloid_points(answer):
         expect_close(call, got, emit.cycloid_steps(q0, qf, T, N)[0], atol=1e-6)
 
 
-@task("08.cycloid_percent", points=2, title="the whole-percent $VEL_AXIS of every C_PTP step, eq. 4.6")
+@task("08.cycloid_percent", points=2, title="the whole-percent $VEL_AXIS of every C_PTP step, eq. 4.6",
+      forbid=("kr5lib.krl",))
 def _check_cycloid_percent(answer):
     for q0, qf, T, N in _cases(702):
         call = f"cycloid_percent({q0}, {qf}, {T:g}, {N})"
@@ -108,7 +110,7 @@ def _expect_lines(call, got, want):
             raise _line_difference(call, i + 1, g, e)
 
 
-@task("08.ptp_fold", points=2, title="one PTP fold of KRL, as the generator writes it")
+@task("08.ptp_fold", points=2, title="one PTP fold of KRL, as the generator writes it", forbid=("kr5lib.krl",))
 def _check_ptp_fold(answer):
     # halves: 12.5 and 2.5 go up (Python's round() takes them to the even 12 and 2), 33.6 is not cut to 33
     cases = [(1, 25), (3, 100), (12, 7), (2, 33.4), (5, 99.5), (4, 12.5), (7, 2.5), (9, 33.6)]
@@ -119,7 +121,7 @@ def _check_ptp_fold(answer):
         _expect_lines(f"ptp_fold({k}, {vel:g})", answer(k, vel), _fold_of(k, vel))
 
 
-@task("08.krl_name", points=1, title="is it a valid KRL program name?")
+@task("08.krl_name", points=1, title="is it a valid KRL program name?", forbid=("kr5lib.krl",))
 def _check_krl_name(answer):
     names = ["KUKASRC", "kukasrc", "P_1", "$MY", "_X", "A" * 24, "A" * 25, "1ST", "MY-PROG", "", "END",
              "for", "PICK PLACE", "TOOL2", "Ä", "Wait", "x" * 23 + "1", "9" * 3, "A.B"]
@@ -148,7 +150,8 @@ def _e6pos_line_of(k, axes):
     return f"DECL E6POS XP{k}={emit._pos_value(kuka.forward(np.asarray(axes, float)), s, t)}"
 
 
-@task("08.e6pos_line", points=2, title="the E6POS line of a point in the .dat, with its S and T")
+@task("08.e6pos_line", points=2, title="the E6POS line of a point in the .dat, with its S and T",
+      forbid=("kr5lib.krl",))
 def _check_e6pos_line(answer):
     rng = case_rng(705)
     # HOME; A1 a hair above 0 (Y and A round to -0.000000, which is written 0.0); the overhead area

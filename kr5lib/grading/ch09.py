@@ -18,7 +18,7 @@ from kr5lib.krl import emit, replay, verify
 from kr5lib.krl.program import Program
 
 
-@task("09.krl_int", points=1, title="a REAL assigned to an INT, as KRL rounds it")
+@task("09.krl_int", points=1, title="a REAL assigned to an INT, as KRL rounds it", forbid=("kr5lib.krl",))
 def _check_krl_int(answer):
     # halves go away from zero (round() takes 12.5 to 12 and -2.5 to -2), int() cuts 12.6 to 12
     xs = [12.6, 12.4, 2.5, -2.5, 0.49, -0.5, 3.0, 0.0, 99.5, -7.51, 12.5, 0.5, -12.5, -12.6]
@@ -33,7 +33,8 @@ def _check_krl_int(answer):
             raise Mismatch(f"krl_int({x:g}) {should}, got {got!r}{kind}")
 
 
-@task("09.blend", points=2, title="the via-point blend of C_PTP: its time and how far the point is missed")
+@task("09.blend", points=2, title="the via-point blend of C_PTP: its time and how far the point is missed",
+      forbid=("kr5lib.krl",))
 def _check_blend(answer):
     cases = [([96.0, 0, 0, 0, 0, 0], [0, 96.0, 0, 0, 0, 0], [768.0, 768, 1240, 1460, 2576, 4512]),
              ([96.0, 0, 0, 0, 0, 0], [-96.0, 0, 0, 0, 0, 0], [768.0] * 6),
@@ -61,7 +62,8 @@ def _replayed(q0, qf, T, N, before=None, wait_s=None):
     return replay.replay_text(src, dat, "GRADE.src", "GRADE.dat")
 
 
-@task("09.cycloid_error", points=2, title="the rms velocity error of a replayed cycloid, % of its peak")
+@task("09.cycloid_error", points=2, title="the rms velocity error of a replayed cycloid, % of its peak",
+      forbid=("kr5lib.krl",))
 def _check_cycloid_error(answer):
     # the replay ends early (N = 100), late (N = 400: every step stretched to a 12 ms cycle), stands
     # still after the cycloid (WAIT: the window runs to t0 + 1.5 T, and the intended velocity is 0 after
@@ -86,7 +88,7 @@ def _check_cycloid_error(answer):
         expect_close(call, got, want, atol=1e-6)
 
 
-@task("09.read_log", points=1, title="the RSI-like CSV log read back into arrays")
+@task("09.read_log", points=1, title="the RSI-like CSV log read back into arrays", forbid=("kr5lib.krl",))
 def _check_read_log(answer):
     log = _replayed([-90, -90, 60, 0, 90, 0], [-90, -90, 70, 0, 90, 0], 0.6, 12)
     text = log.csv_text()
@@ -123,7 +125,8 @@ def most_steps(duration_s):
     return int(math.floor(duration_s / replay.IPO_CYCLE_S + 1e-9))
 
 
-@task("09.step_count", points=2, title="the fewest steps N whose whole-percent staircase stays within a bound")
+@task("09.step_count", points=2, title="the fewest steps N whose whole-percent staircase stays within a bound",
+      forbid=("kr5lib.krl",))
 def _check_step_count(answer):
     # the seed's 60 deg in 3 s, bounds that only many steps meet or that the 1 % floor makes impossible,
     # a bound met only at the 12 ms limit itself, moves in the negative direction and on other axes

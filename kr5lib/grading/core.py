@@ -45,6 +45,7 @@ __all__ = [
     "Mismatch", "Task", "Result", "task", "check", "summary", "tasks_of", "lookup",
     "results", "clear", "tally", "expect_close", "expect_text", "show", "case_rng", "graded",
     "StudentRaised", "TooSlow", "KernelLost", "GRADING_ENV", "RESULTS_ENV", "TIME_LIMIT_S",
+    "Forbidden", "forbidding",
 ]
 
 #: Set by nbgrader (to "autograde" or "validate") while it runs a notebook: check() then raises
@@ -194,6 +195,109 @@ def expect_text(call: str, got, expected: str) -> None:
     raise Mismatch(f"{call} has {len(g_lines)} lines where {len(e_lines)} belong")
 
 
+class Forbidden(Exception):
+    """The student's function called what its task's text forbids."""
+
+
+_FORBID_LOCK = threading.RLock()
+_ORIGINALS: dict[int, tuple] = {}       # key -> (function, its own code, the stub's code, what it is)
+_GRADING_DIR = os.path.join(_PACKAGE_DIR, "grading")
+
+
+def _functions_named(name: str) -> list:
+    """The plain Python functions a forbidden name stands for: every function defined in a module
+    (and its submodules), or the one function named."""
+    import pkgutil
+    import types
+    try:
+        mod = importlib.import_module(name)
+    except ImportError:
+        module, _, attr = name.rpartition(".")
+        f = getattr(importlib.import_module(module), attr)
+        return [f] if isinstance(f, types.FunctionType) else []
+    mods = [mod]
+    for m in pkgutil.walk_packages(getattr(mod, "__path__", []), name + "."):
+        if not m.name.endswith("__main__"):
+            mods.append(importlib.import_module(m.name))
+    out = []
+    for m in mods:
+        out += [f for f in vars(m).values() if isinstance(f, types.FunctionType) and f.__module__ == m.__name__]
+    return out
+
+
+def _stub(f, key: int):
+    src = (f"def {f.__name__}(*args, **kwargs):\n"
+           f"    return __import__('kr5lib.grading.core', fromlist=['_']).forbidden_call({key}, args, kwargs)\n")
+    module = compile(src, f"<{f.__module__}.{f.__name__}, forbidden here>", "exec")
+    return next(c for c in module.co_consts if hasattr(c, "co_code"))
+
+
+def forbidden_call(key: int, args, kwargs):
+    """What a forbidden function does while :func:`forbidding` is on: called from kr5lib's own
+    code (``kuka.inverse`` calling ``ik``), it does its work; called from anywhere else (the
+    student's cell, numpy, the grading wire), it raises :class:`Forbidden`."""
+    import sys
+    import types
+    f, code, _, rule = _ORIGINALS[key]
+    caller = os.path.realpath(sys._getframe(2).f_code.co_filename)
+    if caller.startswith(_PACKAGE_DIR + os.sep) and not caller.startswith(_GRADING_DIR + os.sep):
+        g = types.FunctionType(code, f.__globals__, f.__name__, f.__defaults__, f.__closure__)
+        g.__kwdefaults__ = f.__kwdefaults__
+        return g(*args, **kwargs)
+    raise Forbidden(f"this task asks you not to use {rule}, and your function called "
+                    f"{f.__module__}.{f.__name__}: write that part yourself")
+
+
+class forbidding:
+    """While on, a call to any function that ``names`` stand for, from anywhere but kr5lib's
+    own modules, raises :class:`Forbidden`; each function's code is put back afterwards.
+
+    >>> from kr5lib import ik
+    >>> with forbidding(["kr5lib.ik.two_r"]):
+    ...     ik.two_r(1.0, 1.0, 1.0, 1.0)
+    Traceback (most recent call last):
+    ...
+    kr5lib.grading.core.Forbidden: this task asks you not to use kr5lib.ik.two_r, and your function called kr5lib.ik.two_r: write that part yourself
+    >>> ik.two_r(1.0, 1.0, 1.0, 1.0).shape
+    (2, 2)
+    """
+
+    def __init__(self, names):
+        self.names = tuple(names)
+        self.swapped: list = []
+
+    def __enter__(self):
+        _FORBID_LOCK.acquire()
+        try:
+            for rule in self.names:
+                for f in _functions_named(rule):
+                    if f.__code__.co_freevars or any(f is s[0] for s in self.swapped):
+                        continue
+                    key = id(f)
+                    if key not in _ORIGINALS or _ORIGINALS[key][0] is not f:
+                        _ORIGINALS[key] = (f, f.__code__, _stub(f, key), rule)
+                    self.swapped.append((f, f.__code__))
+                    f.__code__ = _ORIGINALS[key][2]
+        except BaseException:
+            self.__exit__()
+            raise
+        return self
+
+    def __exit__(self, *exc):
+        for f, code in reversed(self.swapped):
+            f.__code__ = code
+        self.swapped.clear()
+        _FORBID_LOCK.release()
+        return False
+
+
+def _guarded(answer, names):
+    def call(*args, **kwargs):
+        with forbidding(names):
+            return answer(*args, **kwargs)
+    return call
+
+
 class _TimeUp(BaseException):
     # BaseException, so that a student's ``except Exception`` cannot swallow it.
     pass
@@ -201,12 +305,14 @@ class _TimeUp(BaseException):
 
 @dataclass(frozen=True)
 class Task:
-    """One graded task: its id ``"NN.name"``, its points, a title and the checker."""
+    """One graded task: its id ``"NN.name"``, its points, a title, the checker, and what the
+    student's function may not call (``forbid``: dotted names of kr5lib modules or functions)."""
 
     id: str
     points: int
     title: str
     checker: object
+    forbid: tuple = ()
 
     @property
     def chapter(self) -> str:
@@ -237,11 +343,15 @@ _TASKS: dict[str, Task] = {}
 _RESULTS: dict[str, Result] = {}
 
 
-def task(task_id: str, points: int = 1, title: str = ""):
+def task(task_id: str, points: int = 1, title: str = "", forbid: tuple = ()):
     """Register the decorated function as the checker of ``task_id`` (``"NN.name"``).
 
     The checker takes the student's answer (a function) and returns nothing when it is right;
     it raises :class:`Mismatch` when it is not. ``points`` is what the task is worth.
+    ``forbid`` names what the task's text tells the student not to call (``"kr5lib.ik"``, a
+    module and its submodules, or ``"kr5lib.kuka.abc_to_matrix"``): while the student's function
+    is checked, a call from its code to any of them raises :class:`Forbidden` (see
+    :func:`forbidding`), and the task scores zero with a message saying so.
 
     >>> @task("99.one", points=2, title="the number one")
     ... def _check_one(answer):
@@ -259,7 +369,7 @@ def task(task_id: str, points: int = 1, title: str = ""):
         old = _TASKS.get(task_id)
         if old is not None and _origin(old.checker) != _origin(checker):
             raise ValueError(f"task {task_id} is defined twice: in {_origin(old.checker)} and in {_origin(checker)}")
-        _TASKS[task_id] = Task(task_id, points, title or task_id, checker)
+        _TASKS[task_id] = Task(task_id, points, title or task_id, checker, tuple(forbid))
         return checker
 
     return register
@@ -393,9 +503,13 @@ def _run(t: Task, answer) -> Result:
 
     if not callable(answer):
         return result(0, NOT_YET, f"the answer should be a function, got {type(answer).__name__} {answer!r}")
+    if t.forbid and not graded():
+        answer = _guarded(answer, t.forbid)     # when grading, the kernel does it (the grader's proxy asks)
     try:
         with _time_limit(TIME_LIMIT_S if not graded() else 0):
             t.checker(answer)
+    except Forbidden as e:
+        return result(0, NOT_YET, str(e))
     except NotImplementedError:
         return result(0, NOT_ATTEMPTED, "replace the line raise NotImplementedError(...) with your answer")
     except Mismatch as e:

@@ -153,13 +153,14 @@ def _where(exc: BaseException) -> str:
     return f" (line {f.lineno} of your cell" + (f": {code})" if code else ")")
 
 
-def serve(expression: str, args_json: str, kwargs_json: str = "{}") -> None:
+def serve(expression: str, args_json: str, kwargs_json: str = "{}", forbid: tuple = ()) -> None:
     """Kernel side of one call: evaluate ``expression`` (the name of the student's function) in
     the notebook's namespace, call it with the arguments of ``args_json`` (and the keyword
     arguments of ``kwargs_json``), and display the
     reply with the mimetype :data:`MIME`: ``{"value": ...}``, or ``{"raised": type, "bases":
     [builtin base names], "message": ..., "where": ...}``, or ``{"missing": message}`` when
-    the name is not defined, and ``"seconds"``: the process time the call took."""
+    the name is not defined, and ``"seconds"``: the process time the call took. ``forbid``
+    names what the task forbids the function to call (:func:`kr5lib.grading.core.forbidding`)."""
     from IPython import get_ipython
     from IPython.display import display
 
@@ -173,7 +174,12 @@ def serve(expression: str, args_json: str, kwargs_json: str = "{}") -> None:
         args, kwargs = loads(args_json), loads(kwargs_json)
         t0 = time.process_time()
         try:
-            value = func(*args, **kwargs)
+            if forbid:
+                from .core import forbidding
+                with forbidding(forbid):
+                    value = func(*args, **kwargs)
+            else:
+                value = func(*args, **kwargs)
         except BaseException as e:          # the grader decides what it means; KeyboardInterrupt included
             reply = {"raised": type(e).__name__, "message": str(e)[:2000], "where": _where(e),
                      "bases": [c.__name__ for c in type(e).__mro__ if c.__module__ == "builtins"],
