@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import hashlib
 import importlib
 import json
@@ -211,16 +212,109 @@ class Submission:
     path: str
     data: bytes | None = None
     error: str | None = None
+    notes: list = field(default_factory=list)
+    sha256: str | None = None
 
 
-def read_all(paths) -> list[Submission]:
+#: The largest notebook the grader reads (bytes); a larger file is refused before it is read.
+MAX_NOTEBOOK_BYTES = 20 * 2**20
+
+
+def _kind(mode: int) -> str:
+    import stat
+    for test, name in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def _read_regular(path: str) -> bytes:
+    """The bytes of a regular file of at most MAX_NOTEBOOK_BYTES, opened without following a
+    link and without blocking (a FIFO or device is refused, never read)."""
+    import stat
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW | getattr(os, "O_CLOEXEC", 0))
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise Unreadable(f"not read: it is {_kind(st.st_mode)}, not a notebook file")
+        if st.st_size > MAX_NOTEBOOK_BYTES:
+            raise Unreadable(f"not read: {st.st_size / 2**20:.1f} MB, larger than the "
+                             f"{MAX_NOTEBOOK_BYTES // 2**20} MB a notebook may be")
+        chunks, left = [], MAX_NOTEBOOK_BYTES + 1
+        while left > 0:
+            b = os.read(fd, min(left, 1 << 20))
+            if not b:
+                break
+            chunks.append(b)
+            left -= len(b)
+        data = b"".join(chunks)
+        if len(data) > MAX_NOTEBOOK_BYTES:
+            raise Unreadable(f"not read: larger than the {MAX_NOTEBOOK_BYTES // 2**20} MB a notebook may be")
+        return data
+    finally:
+        os.close(fd)
+
+
+def _inside(path: str, folder: str) -> bool:
+    return path == folder or path.startswith(folder.rstrip(os.sep) + os.sep)
+
+
+def read_all(paths, masters_dir=None) -> list[Submission]:
+    """Every handed-in notebook, read once: regular files only, at most MAX_NOTEBOOK_BYTES each.
+
+    A symbolic link is followed only to a file in its own folder that is not another notebook
+    of the run; a link to the master copies, to a classmate's file or out of its folder is
+    refused (the notebook scores zero, the note says why). Files with the same bytes are flagged."""
+    masters = os.path.realpath(masters_dir if masters_dir is not None else _ROOT / "solutions")
+    paths = [str(p) for p in paths]
+    own = {os.path.join(os.path.realpath(os.path.dirname(os.path.abspath(p))), os.path.basename(p)): p
+           for p in paths}
     out = []
     for p in paths:
+        sub = Submission(p)
+        here = os.path.join(os.path.realpath(os.path.dirname(os.path.abspath(p))), os.path.basename(p))
+        target = here
         try:
-            out.append(Submission(str(p), Path(p).read_bytes()))
+            if os.path.islink(here):
+                target = os.path.realpath(here)
+                folder = os.path.dirname(here)
+                if _inside(target, masters):
+                    raise Unreadable(f"a symbolic link to the master copy {target}: not graded")
+                if target in own and own[target] != p:
+                    raise Unreadable(f"a symbolic link to another notebook of this run, {own[target]}: not graded")
+                if not _inside(target, folder):
+                    raise Unreadable(f"a symbolic link out of its folder, to {target}: not graded")
+                sub.notes.append(f"a symbolic link to {os.path.basename(target)} in its own folder")
+            sub.data = _read_regular(target)
+            sub.sha256 = hashlib.sha256(sub.data).hexdigest()
+        except Unreadable as e:
+            sub.error = str(e)
         except OSError as e:
-            out.append(Submission(str(p), None, f"cannot read the notebook: {type(e).__name__}: {e.strerror or e}"))
+            sub.error = f"cannot read the notebook: {type(e).__name__}: {e.strerror or e}"
+        out.append(sub)
+    _flag_identical(out)
     return out
+
+
+def _flag_identical(subs: list[Submission]) -> None:
+    """Notebooks handed in with the same bytes are told so (a blank exercise, as released, is not)."""
+    released = set()
+    for p in (_ROOT / "exercises").glob("*.ipynb"):
+        try:
+            released.add(hashlib.sha256(p.read_bytes()).hexdigest())
+        except OSError:
+            pass
+    by_hash: dict[str, list[Submission]] = {}
+    for sub in subs:
+        if sub.sha256 and sub.sha256 not in released:
+            by_hash.setdefault(sub.sha256, []).append(sub)
+    for same in by_hash.values():
+        if len(same) > 1:
+            for sub in same:
+                others = [o.path for o in same if o is not sub]
+                sub.notes.append(f"identical to {', '.join(others[:3])}" + (" ..." if len(others) > 3 else ""))
 
 
 def read_masters(folder) -> dict:
@@ -315,21 +409,71 @@ def restore_locked(nb, master) -> list[str]:
     return notes
 
 
-def student_of(path: str, master_stem: str | None) -> str:
-    """The student's name from the file name: what is left of it without the exercise's own
-    name; else the name of the folder it is in.
+#: The places the student's name may come from (``--student-from``).
+STUDENT_FROM = ("auto", "nbgrader", "file", "folder")
+_NBGRADER_STEPS = ("submitted", "autograded", "feedback")
+_COPY = re.compile(r"(?:-Copy\d*|\s+-\s+Copy(?:\s*\(\d+\))?|\s+copy(?:\s+\d+)?|\s*\(\d+\))$", re.IGNORECASE)
 
-    >>> student_of("handed_in/alice_07_kinematic_simulation.ipynb", "07_kinematic_simulation")
+
+def _from_nbgrader(p: Path) -> str | None:
+    parts = p.parts
+    for i in range(len(parts) - 3, -1, -1):
+        if parts[i] in _NBGRADER_STEPS and i + 3 <= len(parts) - 1:
+            return parts[i + 1]
+    return None
+
+
+def _plain_stem(p: Path) -> str:
+    stem = p.stem
+    while _COPY.search(stem):               # Jupyter's "-Copy1", " - Copy", " - Copy (2)"
+        stem = _COPY.sub("", stem)
+    return stem
+
+
+def _from_file(p: Path, master_stem: str | None) -> str | None:
+    stem = _plain_stem(p)
+    if master_stem and master_stem in stem:
+        rest = stem.replace(master_stem, " ")
+    elif re.search(r"(?:^|[_\-\s.])\d\d_[A-Za-z]", stem):
+        rest = re.sub(r"\d\d_[A-Za-z0-9_]*", " ", stem)
+    else:
+        return None                         # the file name does not follow the rule
+    rest = re.sub(r"(^|[_\-\s.])\d\d(?=$|[_\-\s.])", " ", rest).strip(" _-.()")
+    return rest or None
+
+
+def student_of(path: str, master_stem: str | None, how: str = "auto") -> tuple[str, list[str]]:
+    """The student's name, and notes about where it came from.
+
+    ``how`` is one of :data:`STUDENT_FROM`: ``nbgrader`` takes STUDENT of nbgrader's
+    ``submitted/STUDENT/ASSIGNMENT/file.ipynb``; ``file`` the file-name rule of the README
+    (``STUDENT_NN_name.ipynb``: what is left without the exercise's name, Jupyter's "-Copy1" or
+    " - Copy" dropped); ``folder`` the folder it is in; ``auto`` the first of them that gives a name.
+
+    >>> student_of("handed_in/alice_07_kinematic_simulation.ipynb", "07_kinematic_simulation")[0]
     'alice'
-    >>> student_of("bob/07_kinematic_simulation.ipynb", "07_kinematic_simulation")
+    >>> student_of("bob/07_kinematic_simulation-Copy1.ipynb", "07_kinematic_simulation")[0]
     'bob'
+    >>> student_of("course/submitted/mo/ps03/Homework 3 - Mo.ipynb", None)[0]
+    'mo'
     """
     p = Path(path)
-    rest = p.stem.replace(master_stem, " ") if master_stem else re.sub(r"\d\d_[A-Za-z0-9_]*", " ", p.stem)
-    rest = re.sub(r"(^|[_\-\s.])\d\d(?=$|[_\-\s.])", " ", rest).strip(" _-.()")
-    if rest:
-        return rest
-    return p.parent.name if p.parent.name not in ("", ".") else p.stem
+    folder = p.parent.name if p.parent.name not in ("", ".") else p.stem
+    if how in ("auto", "nbgrader"):
+        name = _from_nbgrader(p)
+        if name:
+            return name, []
+        if how == "nbgrader":
+            return folder, [f"not in nbgrader's submitted/STUDENT/ASSIGNMENT/ layout: the student is taken "
+                            f"from the folder, {folder!r}"]
+    if how in ("auto", "file"):
+        name = _from_file(p, master_stem)
+        if name:
+            return name, []
+        if how == "file" or _plain_stem(p) != master_stem:
+            return folder, [f"the file name {p.name!r} does not follow the rule STUDENT_NN_name.ipynb: "
+                            f"the student is taken from the folder, {folder!r}"]
+    return folder, []
 
 
 # --- one student's kernel --------------------------------------------------------------------------
@@ -681,6 +825,7 @@ class Options:
     cell_time_s: float = DEFAULT_CELL_TIME_S
     unsafe: bool = False            # kernels run without the sandbox (and every result says so)
     memory_bytes: int = sandbox.DEFAULT_MEMORY_BYTES
+    student_from: str = "auto"      # see student_of
 
 
 class Session:
@@ -870,6 +1015,8 @@ def grade_one(sub: Submission, masters: dict, lib: Library, opts: Options, save_
            "errors": [], "notes": [], "reason": None, "seconds": 0.0, "unsafe": opts.unsafe}
     if opts.unsafe:
         out["notes"].append(UNSAFE_NOTE)
+    out["notes"] += sub.notes
+    out["sha256"] = sub.sha256
     key = f"{id(out)}:{sub.path}"
     lib.begin(key)
     try:
@@ -882,7 +1029,8 @@ def grade_one(sub: Submission, masters: dict, lib: Library, opts: Options, save_
         chapter, notes = chapter_of(nb, Path(sub.path).name)
         out["notes"] += notes
         master = masters.get(chapter)
-        out["student"] = student_of(sub.path, master[0] if master else None)
+        out["student"], who = student_of(sub.path, master[0] if master else None, opts.student_from)
+        out["notes"] += who
         if chapter is None or chapter not in lib.chapters:
             raise Unreadable("no graded task found: neither its metadata, its check cells nor its file name "
                              "name a chapter with tasks" if chapter is None else f"chapter {chapter} has no graded tasks")
@@ -1046,8 +1194,12 @@ def _save(nb, out: dict, folder: Path, taken: set) -> str:
 # --- the class ------------------------------------------------------------------------------------------
 
 def grade_paths(paths, masters_dir=None, opts: Options | None = None, jobs: int = 1, save_dir=None,
-                progress=None) -> list[dict]:
-    """Grade the notebooks at ``paths`` (all read before the first runs); one dict each, in order."""
+                progress=None, graded_before: dict | None = None) -> list[dict]:
+    """Grade the notebooks at ``paths`` (all read before the first runs); one dict each, in order.
+
+    ``progress(i, n, result)`` is called as soon as each result is known; ``graded_before``
+    ({(path, sha256): result}, see :class:`Record`) holds results kept from an earlier run of
+    the same files, which are not graded again."""
     opts = opts or Options()
     if not opts.unsafe:
         why = sandbox.missing()
@@ -1055,10 +1207,11 @@ def grade_paths(paths, masters_dir=None, opts: Options | None = None, jobs: int 
             raise SandboxMissing(f"cannot grade in the sandbox: {why}. Install bubblewrap and util-linux "
                                  "(make install names the system step), or give --unsafe to grade without it "
                                  "(every result is then marked unsafe)")
-    subs = read_all(paths)
+    subs = read_all(paths, masters_dir)
     lib = _lib()
     masters = read_masters(masters_dir if masters_dir is not None else _ROOT / "solutions")
     core._SECRET = secrets.randbits(63)
+    core._ISOLATE = functools.partial(_isolated, lib, opts)
     taken: set = set()
     results: list = [None] * len(subs)
     done = [0]
@@ -1066,7 +1219,8 @@ def grade_paths(paths, masters_dir=None, opts: Options | None = None, jobs: int 
 
     def one(i):
         try:
-            r = grade_one(subs[i], masters, lib, opts, save_dir, taken)
+            r = (graded_before or {}).get((subs[i].path, subs[i].sha256)) if subs[i].sha256 else None
+            r = r if r is not None else grade_one(subs[i], masters, lib, opts, save_dir, taken)
         except Exception as e:      # the grader goes on with the next notebook, whatever happened
             r = {"notebook": subs[i].path, "student": None, "chapter": None, "score": 0, "max": 0, "tasks": [],
                  "errors": [], "notes": [UNSAFE_NOTE] if opts.unsafe else [], "seconds": 0.0, "unsafe": opts.unsafe,
@@ -1086,7 +1240,57 @@ def grade_paths(paths, masters_dir=None, opts: Options | None = None, jobs: int 
                 list(pool.map(one, range(len(subs))))
     finally:
         core._SECRET = None
+        core._ISOLATE = None
     return results
+
+
+#: Memory of a checker's subprocess (see :func:`_isolated`).
+JUDGE_MEMORY_BYTES = 2**30
+
+
+def _isolated(lib: Library, opts: Options, module: str, name: str, args: tuple):
+    """Run ``module.name(*args)`` in a subprocess of its own (in the sandbox unless --unsafe), with
+    kr5lib as read when grading started, ``opts.task_time_s`` of CPU time and a memory limit."""
+    limit = max(opts.task_time_s, 1.0)
+    with tempfile.TemporaryDirectory(prefix="kr5-judge-") as tmp:
+        tmp = Path(tmp)
+        lib.copy_to(tmp / "lib")
+        (tmp / "home").mkdir()
+        argv = [sys.executable, "-c", "from kr5lib.grading.wire import judge_main; judge_main()"]
+        slot = None
+        if not opts.unsafe:
+            slot = sandbox.Slot()
+            slot.own(tmp, tmp / "home")
+            meshes = (_ROOT / "meshes").resolve()
+            argv = sandbox.command(argv, tmp, slot, sandbox.Limits(memory_bytes=JUDGE_MEMORY_BYTES, processes=16,
+                                                                   cpu_s=int(limit + 1)),
+                                   readonly=(tmp / "lib", *([meshes] if meshes.is_dir() else [])))
+        env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "PYTHONPATH": str(tmp / "lib"), "HOME": str(tmp / "home"),
+               "MPLBACKEND": "Agg", "OPENBLAS_NUM_THREADS": "1", "LANG": "C.UTF-8"}
+        t0 = time.monotonic()
+        try:
+            p = subprocess.run(argv, input=wire.dumps([module, name, list(args), True]), capture_output=True,
+                               text=True, timeout=3 * limit + 5, env=env, cwd=str(tmp), start_new_session=True)
+        except subprocess.TimeoutExpired:
+            p = None
+        finally:
+            if slot is not None:
+                slot.release()
+            _make_writable(tmp)
+    wall = time.monotonic() - t0
+    if p is None or p.returncode in (-signal.SIGXCPU, -signal.SIGKILL) or (p.returncode and wall >= limit):
+        raise core.Mismatch(f"too slow: checking what your function returned took longer than the {limit:g} s "
+                            "of CPU time a check may use (a loop that runs too long?)")
+    try:
+        reply = json.loads(p.stdout[: wire.MAX_BYTES])
+    except ValueError:
+        tail = (p.stderr.strip().splitlines() or ["no message"])[-1][:300]
+        raise core.Mismatch(f"what your function returned could not be checked: the check ended ({tail})") from None
+    if "mismatch" in reply:
+        raise core.Mismatch(reply["mismatch"])
+    if "error" in reply:
+        raise core.Mismatch(f"what your function returned could not be checked: {reply['error']}")
+    return wire._decode(reply.get("value"))
 
 
 def format_report(r: dict) -> str:
@@ -1107,22 +1311,87 @@ def format_report(r: dict) -> str:
     return "\n".join(lines)
 
 
+def check_output_path(path, what: str) -> str:
+    """``path`` as a file the grader may write: refused when it is a folder, a symbolic link or
+    anything but a regular file, or when its folder does not exist (raises ValueError)."""
+    path = str(path)
+    if os.path.islink(path):
+        raise ValueError(f"{what} {path} is a symbolic link: the grader does not write through links")
+    if os.path.isdir(path):
+        raise ValueError(f"{what} {path} is a folder: give a file name")
+    if os.path.lexists(path) and not os.path.isfile(path):
+        raise ValueError(f"{what} {path} is not a regular file")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise ValueError(f"{what} {path}: the folder {folder} does not exist")
+    return path
+
+
 def write_csv(results: list[dict], path) -> None:
-    """The gradebook: file, student, chapter, score, max, note, then the points of every task."""
+    """The gradebook: file, student, chapter, score, max, note, then the points of every task.
+
+    Written whole to a new file beside ``path`` and renamed over it, so that the gradebook on
+    disk is always complete (never half-written), and never through a symbolic link."""
+    path = check_output_path(path, "the gradebook")
     task_ids = []
     for r in results:
         for t in r["tasks"]:
             if t["task"] not in task_ids:
                 task_ids.append(t["task"])
     task_ids.sort(key=lambda tid: (tid[:2], _order(tid)))
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f)
-        w.writerow(["file", "student", "chapter", "score", "max", "note", *task_ids])
-        for r in results:
-            pts = {t["task"]: t["points"] for t in r["tasks"]}
-            note = "; ".join(([r["reason"]] if r["reason"] else []) + r.get("notes", []))
-            w.writerow([r["notebook"], r.get("student") or "", r.get("chapter") or "", _num(r["score"]), r["max"],
-                        note, *[_num(pts[t]) if t in pts else "" for t in task_ids]])
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=".grades-", suffix=".csv", dir=folder)
+    try:
+        with os.fdopen(fd, "w", newline="", encoding="utf-8") as f:
+            w = csv.writer(f)
+            w.writerow(["file", "student", "chapter", "score", "max", "note", *task_ids])
+            for r in results:
+                pts = {t["task"]: t["points"] for t in r["tasks"]}
+                note = "; ".join(([r["reason"]] if r["reason"] else []) + r.get("notes", []))
+                w.writerow([r["notebook"], r.get("student") or "", r.get("chapter") or "", _num(r["score"]), r["max"],
+                            note, *[_num(pts[t]) if t in pts else "" for t in task_ids]])
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+class Record:
+    """The run's results as JSON lines, one appended (in one write) as soon as each is known,
+    so that a grader killed half-way loses only the notebooks it was grading; ``--resume``
+    reads it back and skips every notebook whose file is unchanged."""
+
+    def __init__(self, path):
+        self.path = check_output_path(path, "the record")
+        self.lock = threading.Lock()
+
+    def load(self) -> dict:
+        """{(notebook, sha256): result} of the lines written before (a cut last line is skipped)."""
+        out = {}
+        if not os.path.exists(self.path):
+            return out
+        with open(self.path, encoding="utf-8") as f:
+            for line in f:
+                try:
+                    r = json.loads(line)
+                except ValueError:
+                    continue
+                if isinstance(r, dict) and r.get("sha256") and not str(r.get("reason") or "").startswith("the grader"):
+                    out[(r["notebook"], r["sha256"])] = r
+        return out
+
+    def append(self, r: dict) -> None:
+        line = (json.dumps(r, ensure_ascii=False) + "\n").encode("utf-8")
+        with self.lock:
+            fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+            try:
+                os.write(fd, line)
+                os.fsync(fd)
+            finally:
+                os.close(fd)
 
 
 def _order(tid: str) -> int:
@@ -1143,7 +1412,15 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m kr5lib.grade", description=__doc__.split("\n")[0].replace("``", ""))
     p.add_argument("notebooks", nargs="+", help="the notebooks to grade")
     p.add_argument("--json", action="store_true", help="one JSON object per notebook and line, instead of tables")
-    p.add_argument("--csv", metavar="FILE", help="write the gradebook: one row per notebook")
+    p.add_argument("--csv", metavar="FILE", help="the gradebook: one row per notebook, rewritten (whole, by a "
+                   "rename) as soon as each result is known")
+    p.add_argument("--record", metavar="FILE", help="append each result to FILE as one JSON line as soon as it "
+                   "is known (what --resume reads)")
+    p.add_argument("--resume", action="store_true", help="with --record: keep the results FILE holds for "
+                   "notebooks whose bytes are unchanged, and grade only the others")
+    p.add_argument("--student-from", choices=STUDENT_FROM, default="auto",
+                   help="where the student's name comes from: nbgrader's submitted/STUDENT/ASSIGNMENT/ folders, "
+                        "the file name (STUDENT_NN_name.ipynb), the folder it is in, or auto (in that order)")
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="grade N notebooks at a time (default 1)")
     p.add_argument("--master", metavar="DIR", help="the master notebooks whose check cells are restored "
                    "(default: the solutions/ folder next to kr5lib)")
@@ -1161,26 +1438,43 @@ def main(argv=None) -> int:
                    help="grade without the sandbox where bubblewrap or user namespaces are missing "
                         "(the kernels then run as the grader's own user; every result is marked unsafe)")
     args = p.parse_args(argv)
-    opts = Options(args.timeout, args.task_time, args.cell_time, args.unsafe, int(args.memory * 2**20))
+    opts = Options(args.timeout, args.task_time, args.cell_time, args.unsafe, int(args.memory * 2**20),
+                   args.student_from)
+    try:
+        record = Record(args.record) if args.record else None
+        if args.csv:
+            check_output_path(args.csv, "the gradebook (--csv)")
+    except ValueError as e:
+        p.error(str(e))
+    if args.resume and record is None:
+        p.error("--resume needs --record FILE (the results to resume from)")
     if not args.unsafe and sandbox.missing():
         print(f"python -m kr5lib.grade: cannot grade in the sandbox: {sandbox.missing()}.\n"
               "Install bubblewrap and util-linux (see make install's system step), or give --unsafe to grade "
               "without the sandbox (every result is then marked unsafe).", file=sys.stderr)
         return 2
+    before = record.load() if args.resume else {}
     _become_subreaper()
     _lib()
     sys.meta_path.insert(0, _NoLateImports)
+    known: list[dict] = []
+    kept_ids = {id(r) for r in before.values()}
 
     def progress(i, n, r):
-        print(f"[{i}/{n}] {r['notebook']}: {r['score']:g}/{r['max']}" + (f" ({r['reason']})" if r["reason"] else ""),
-              file=sys.stderr, flush=True)
-
-    print(f"grading {len(args.notebooks)} notebook(s) with {max(args.jobs, 1)} job(s) ...", file=sys.stderr, flush=True)
-    results = grade_paths(args.notebooks, args.master, opts, max(args.jobs, 1), args.save_executed, progress)
-    for r in results:
+        print(f"[{i}/{n}] {r['notebook']}: {r['score']:g}/{r['max']}" + (f" ({r['reason']})" if r["reason"] else "")
+              + (" (kept from the record)" if id(r) in kept_ids else ""), file=sys.stderr, flush=True)
+        if record is not None and id(r) not in kept_ids:
+            record.append(r)
         print(json.dumps(r, ensure_ascii=False) if args.json else format_report(r) + "\n", flush=True)
+        known.append(r)
+        if args.csv:
+            write_csv(known, args.csv)
+
+    print(f"grading {len(args.notebooks)} notebook(s) with {max(args.jobs, 1)} job(s)"
+          + (" WITHOUT the sandbox (--unsafe)" if args.unsafe else " in the sandbox") + " ...", file=sys.stderr, flush=True)
+    results = grade_paths(args.notebooks, args.master, opts, max(args.jobs, 1), args.save_executed, progress, before)
     if args.csv:
-        write_csv(results, args.csv)
+        write_csv(results, args.csv)            # in the order the notebooks were given
     return 1 if any(r["reason"] for r in results) else 0
 
 

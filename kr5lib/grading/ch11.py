@@ -5,7 +5,8 @@ The open-ended task has no single right answer: the student's ``seam_program(tar
 returns the text of an input file in the seed's format or a :class:`kr5lib.krl.Program` (in plain
 data: its .src and .dat texts), and the checker generates them with :func:`kr5lib.krl.emit.emit`,
 replays them with
-:func:`kr5lib.krl.replay.replay_text` (in memory, no files) and reads the log: the robot must start
+:func:`kr5lib.krl.replay.replay_text` (in memory, no files; when grading, in a limited subprocess of
+its own, see :func:`kr5lib.grading.core.isolated`) and reads the log: the robot must start
 at ``start_axes``, keep every axis within its range and speed of Table 4.1, and bring the flange to
 every target in order, within ``REACH_MM`` and ``REACH_DEG``.
 
@@ -16,7 +17,7 @@ every target in order, within ``REACH_MM`` and ``REACH_DEG``.
 import numpy as np
 
 from kr5lib import kuka
-from kr5lib.grading.core import Mismatch, case_rng, expect_close, task
+from kr5lib.grading.core import Mismatch, case_rng, expect_close, isolated, task
 from kr5lib.krl import emit, inputfmt, replay
 from kr5lib.krl.program import Program, ProgramError
 
@@ -96,41 +97,51 @@ def _orientation_error_deg(R_log, R_target):
 def _check_seam_program(answer):
     rng = case_rng(1102)
     for start, targets in _seam_cases(rng):
-        call = f"seam_program({len(targets)} targets, start_axes={start.tolist()})"
-        try:
-            src, dat, name = _krl_texts(answer(targets.copy(), start.copy()))
-        except Mismatch as e:
-            raise Mismatch(f"{call}: {e}") from None
-        try:
-            log = replay.replay_text(src, dat, f"{name}.src", f"{name}.dat")
-        except (ProgramError, ValueError) as e:
-            raise Mismatch(f"{call}: the program cannot be replayed: {e}") from None
-        if log.duration > MAX_DURATION_S:
-            raise Mismatch(f"{call}: the replay takes {log.duration:.1f} s, more than {MAX_DURATION_S:g} s")
-        if not np.allclose(log.axes[0], start, atol=1e-6):
-            raise Mismatch(f"{call}: the replay starts at {np.round(log.axes[0], 3).tolist()}, not at start_axes: "
-                           "begin with HOME (or a PTP) to start_axes")
-        out = (log.axes < kuka.LIMITS[:, 0] - 1e-9) | (log.axes > kuka.LIMITS[:, 1] + 1e-9)
-        if out.any():
-            k, i = np.argwhere(out)[0]
-            raise Mismatch(f"{call}: at t = {log.t[k]:.3f} s A{i + 1} = {log.axes[k, i]:.3f} deg is beyond its range "
-                           f"{kuka.LIMITS[i, 0]:g} .. {kuka.LIMITS[i, 1]:g} deg")
-        fast = np.abs(log.axes_vel) > kuka.VMAX * (1 + 1e-9)
-        if fast.any():
-            k, i = np.argwhere(fast)[0]
-            raise Mismatch(f"{call}: at t = {log.t[k]:.3f} s A{i + 1} turns at {abs(log.axes_vel[k, i]):.1f} deg/s, "
-                           f"faster than its {kuka.VMAX[i]:g} deg/s")
-        flange = kuka.pose_to_matrix(kuka.forward(log.axes))
-        k0 = 0
-        for n, target in enumerate(targets, start=1):
-            T = kuka.pose_to_matrix(target)
-            dist = np.linalg.norm(flange[k0:, :3, 3] - T[:3, 3], axis=1)
-            turn = _orientation_error_deg(flange[k0:, :3, :3], T[:3, :3])
-            hit = np.flatnonzero((dist <= REACH_MM) & (turn <= REACH_DEG))
-            if len(hit) == 0:
-                after = f" after target {n - 1} (t = {log.t[k0]:.3f} s)" if n > 1 else ""
-                j = int(np.argmin(dist))
-                raise Mismatch(f"{call}: the replay never brings the flange to target {n} "
-                               f"{np.round(target, 3).tolist()}{after}: it comes within {dist[j]:.2f} mm "
-                               f"(turned {turn[j]:.2f} deg); it must come within {REACH_MM:g} mm and {REACH_DEG:g} deg")
-            k0 += int(hit[0])
+        got = answer(targets.copy(), start.copy())
+        # the student's program is parsed and replayed where it cannot stall or take the grader
+        # (when grading: a subprocess with a time limit, in the sandbox); in the self-check, here
+        isolated(_judge_seam, got, start, targets)
+
+
+def _judge_seam(got, start, targets):
+    """Raise Mismatch unless the program ``got`` (what seam_program returned) replays from
+    ``start`` through every target in order, within the ranges and speeds of Table 4.1."""
+    start, targets = np.asarray(start, float), np.asarray(targets, float)
+    call = f"seam_program({len(targets)} targets, start_axes={start.tolist()})"
+    try:
+        src, dat, name = _krl_texts(got)
+    except Mismatch as e:
+        raise Mismatch(f"{call}: {e}") from None
+    try:
+        log = replay.replay_text(src, dat, f"{name}.src", f"{name}.dat")
+    except (ProgramError, ValueError) as e:
+        raise Mismatch(f"{call}: the program cannot be replayed: {e}") from None
+    if log.duration > MAX_DURATION_S:
+        raise Mismatch(f"{call}: the replay takes {log.duration:.1f} s, more than {MAX_DURATION_S:g} s")
+    if not np.allclose(log.axes[0], start, atol=1e-6):
+        raise Mismatch(f"{call}: the replay starts at {np.round(log.axes[0], 3).tolist()}, not at start_axes: "
+                       "begin with HOME (or a PTP) to start_axes")
+    out = (log.axes < kuka.LIMITS[:, 0] - 1e-9) | (log.axes > kuka.LIMITS[:, 1] + 1e-9)
+    if out.any():
+        k, i = np.argwhere(out)[0]
+        raise Mismatch(f"{call}: at t = {log.t[k]:.3f} s A{i + 1} = {log.axes[k, i]:.3f} deg is beyond its range "
+                       f"{kuka.LIMITS[i, 0]:g} .. {kuka.LIMITS[i, 1]:g} deg")
+    fast = np.abs(log.axes_vel) > kuka.VMAX * (1 + 1e-9)
+    if fast.any():
+        k, i = np.argwhere(fast)[0]
+        raise Mismatch(f"{call}: at t = {log.t[k]:.3f} s A{i + 1} turns at {abs(log.axes_vel[k, i]):.1f} deg/s, "
+                       f"faster than its {kuka.VMAX[i]:g} deg/s")
+    flange = kuka.pose_to_matrix(kuka.forward(log.axes))
+    k0 = 0
+    for n, target in enumerate(targets, start=1):
+        T = kuka.pose_to_matrix(target)
+        dist = np.linalg.norm(flange[k0:, :3, 3] - T[:3, 3], axis=1)
+        turn = _orientation_error_deg(flange[k0:, :3, :3], T[:3, :3])
+        hit = np.flatnonzero((dist <= REACH_MM) & (turn <= REACH_DEG))
+        if len(hit) == 0:
+            after = f" after target {n - 1} (t = {log.t[k0]:.3f} s)" if n > 1 else ""
+            j = int(np.argmin(dist))
+            raise Mismatch(f"{call}: the replay never brings the flange to target {n} "
+                           f"{np.round(target, 3).tolist()}{after}: it comes within {dist[j]:.2f} mm "
+                           f"(turned {turn[j]:.2f} deg); it must come within {REACH_MM:g} mm and {REACH_DEG:g} deg")
+        k0 += int(hit[0])

@@ -45,7 +45,7 @@ __all__ = [
     "Mismatch", "Task", "Result", "task", "check", "summary", "tasks_of", "lookup",
     "results", "clear", "tally", "expect_close", "expect_text", "show", "case_rng", "graded",
     "StudentRaised", "TooSlow", "KernelLost", "GRADING_ENV", "RESULTS_ENV", "TIME_LIMIT_S",
-    "Forbidden", "forbidding",
+    "Forbidden", "forbidding", "isolated",
 ]
 
 #: Set by nbgrader (to "autograde" or "validate") while it runs a notebook: check() then raises
@@ -296,6 +296,26 @@ def _guarded(answer, names):
         with forbidding(names):
             return answer(*args, **kwargs)
     return call
+
+
+#: Set by the grade command: how :func:`isolated` runs a judgement (in a limited subprocess).
+_ISOLATE = None
+
+
+def isolated(func, *args):
+    """``func(*args)``, where ``func`` (a module-level function of a checker) interprets what the
+    student's function returned (parses and replays a program, say): in the self-check it runs
+    here; when grading the grade command runs it in a subprocess of its own, in the sandbox,
+    with a time limit (one that runs too long raises :class:`Mismatch` "too slow"), so that
+    nothing a student returned runs in the grader's process. ``args`` and the value returned
+    are plain data (:mod:`kr5lib.grading.wire`); a :class:`Mismatch` raised there is raised here.
+
+    >>> isolated(max, 2, 3)
+    3
+    """
+    if _ISOLATE is None:
+        return func(*args)
+    return _ISOLATE(func.__module__, func.__qualname__, args)
 
 
 class _TimeUp(BaseException):

@@ -191,3 +191,26 @@ def serve(expression: str, args_json: str, kwargs_json: str = "{}", forbid: tupl
                 reply = {"value": {"__opaque__": type(value).__name__, "repr": f"cannot be sent: {e}"}}
         reply["seconds"] = time.process_time() - t0
     display({MIME: reply}, raw=True)
+
+
+def judge_main() -> None:
+    """The subprocess of :func:`kr5lib.grading.core.isolated`: read ``[module, name, args, graded]``
+    as JSON from stdin, call the function, and write ``{"value": ...}``, ``{"mismatch": message}``
+    or ``{"error": message}`` as JSON to stdout."""
+    import importlib
+    import sys
+
+    from . import core
+    module, name, args, graded = loads(sys.stdin.read())
+    if graded:
+        core._SECRET = 0            # messages as when grading (no expected values)
+    try:
+        func = importlib.import_module(module)
+        for part in name.split("."):
+            func = getattr(func, part)
+        reply = {"value": json.loads(dumps(func(*args)))}
+    except core.Mismatch as e:
+        reply = {"mismatch": str(e)[:4000]}
+    except Exception as e:
+        reply = {"error": f"{type(e).__name__}: {str(e)[:2000]}"}
+    sys.stdout.write(json.dumps(reply))
