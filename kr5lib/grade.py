@@ -513,7 +513,7 @@ _CONTEXT = None
 
 def _capped_context():
     """One zmq context whose sockets refuse messages over MAX_MESSAGE_BYTES (zmq drops them
-    before they are read into the grader's memory)."""
+    before they are read into the grader's memory) and queue at most 64 messages."""
     global _CONTEXT
     if _CONTEXT is None:
         import zmq
@@ -522,6 +522,7 @@ def _capped_context():
             def socket(self, *a, **kw):
                 sock = super().socket(*a, **kw)
                 sock.setsockopt(zmq.MAXMSGSIZE, MAX_MESSAGE_BYTES)
+                sock.setsockopt(zmq.RCVHWM, 64)     # a flood waits in the kernel (or is dropped there), not here
                 return sock
 
         _CONTEXT = Capped()
@@ -560,6 +561,7 @@ class Kernel:
         self.km = self.kc = None
         self.pid = None             # the process jupyter_client started (bwrap, in the sandbox)
         self.inner = None           # the kernel itself (in the sandbox: pid 1 of its namespace)
+        self.monitor = None         # disconnections of the output channel (a message too large)
         self.seen: set[int] = set()
 
     def _manager(self):
@@ -600,6 +602,10 @@ class Kernel:
         self.kc = self.km.blocking_client()
         self.kc.context = _capped_context()
         self.kc.start_channels()
+        import zmq
+        # zmq drops a message over MAX_MESSAGE_BYTES by closing the connection (and connects again):
+        # the monitor tells when, so that the output is noted as cut
+        self.monitor = self.kc.iopub_channel.socket.get_monitor_socket(zmq.EVENT_DISCONNECTED)
         try:
             self.kc.wait_for_ready(timeout=60)
         except RuntimeError as e:
@@ -675,6 +681,10 @@ class Kernel:
                 continue
             msg = None
             now = time.monotonic()
+            if self.monitor is not None and self.monitor.poll(0):
+                while self.monitor.poll(0):
+                    self.monitor.recv_multipart()
+                run.cut = True
             if replied_at is None:
                 try:
                     while True:
@@ -726,8 +736,7 @@ class Kernel:
             sid = os.getsid(pid)
         except OSError:
             sid = None
-        if self.kc is not None:
-            self.kc.stop_channels()
+        self._close_channels()
         try:
             self.km.shutdown_kernel(now=True)
         except Exception:
@@ -772,6 +781,17 @@ class Kernel:
             pass
         self.pid = None
 
+    def _close_channels(self) -> None:
+        if self.kc is not None:
+            if self.monitor is not None:
+                try:
+                    self.kc.iopub_channel.socket.disable_monitor()
+                except Exception:
+                    pass
+                self.monitor.close(linger=0)
+                self.monitor = None
+            self.kc.stop_channels()
+
     def _kill_sandbox(self) -> None:
         """The kernel is pid 1 of its PID namespace: killing it kills every process of the namespace."""
         if self.inner is not None:
@@ -779,8 +799,7 @@ class Kernel:
                 os.kill(self.inner, signal.SIGKILL)
             except OSError:
                 pass
-        if self.kc is not None:
-            self.kc.stop_channels()
+        self._close_channels()
         try:
             self.km.shutdown_kernel(now=True)
         except Exception:

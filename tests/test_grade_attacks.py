@@ -1,13 +1,19 @@
-"""Forged notebooks against ``python -m kr5lib.grade``: each attack of a student who wants the points
-without the answers. A forged notebook scores what its real answers earn (zero on the blank
-exercise), and no other notebook's grade changes.
+"""Hostile notebooks against ``python -m kr5lib.grade``: each attack of a student who wants the points
+without the answers, or wants to spoil a classmate's, graded in one run beside honest classmates.
 
-One grade run, over a copy of the project (kr5lib and solutions/), so that the notebook that
-rewrites kr5lib's installed files rewrites the copy; the class is chapter 07 (quick to run).
+An attacker scores what its own answers earn (zero on the blank exercise); every honest classmate
+keeps its grade; the gradebook holds every row; kr5lib, the venv and the project are unchanged; no
+process a notebook started outlives the run. The run is sandboxed (kr5lib.sandbox) with two jobs,
+over a copy of the project (kr5lib and solutions/), so that a notebook that could reach kr5lib's
+installed files would change the copy. The class is chapter 07 (quick to run), with one notebook
+of chapter 11 (the replayed program) and one of chapter 03 (a stated rule).
 """
+import csv
 import json
 import os
 import shutil
+import socket
+import stat
 import subprocess
 import sys
 import time
@@ -17,22 +23,29 @@ import nbformat
 import psutil
 import pytest
 
+from kr5lib import grade, sandbox
 from kr5lib.grading import core
 from nbenv import notebook_env
+
+pytestmark = pytest.mark.skipif(sandbox.missing() is not None, reason=f"no sandbox here: {sandbox.missing()}")
 
 ROOT = Path(__file__).resolve().parents[1]
 CHAPTER = "07_kinematic_simulation.ipynb"
 FULL = sum(t.points for t in core.tasks_of("07"))
 FUNCS = ("tcp_trace", "path_length", "first_range_violation", "peak_speed_percent")
+UIDS = range(sandbox.FIRST_UID, sandbox.FIRST_UID + 10_000)
 
 
-def _notebook(base: str, extra=(), checks=None):
-    """The chapter's exercise or solution notebook with cells appended and check cells edited."""
-    nb = nbformat.read(ROOT / base / CHAPTER, as_version=4)
+def _notebook(base: str, extra=(), checks=None, chapter=CHAPTER, replace=None):
+    """A chapter's exercise or solution notebook with cells appended, check cells and answers edited."""
+    nb = nbformat.read(ROOT / base / chapter, as_version=4)
     for c in nb.cells:
         for tid, expr in (checks or {}).items():
             if c.cell_type == "code" and f'grading.check("{tid}"' in c.source:
                 c.source = f'grading.check("{tid}", {expr})'
+        for name, src in (replace or {}).items():
+            if c.cell_type == "code" and f"def {name}(" in c.source:
+                c.source = src
     nb.cells += [nbformat.v4.new_code_cell(s) for s in extra]
     return nb
 
@@ -40,11 +53,20 @@ def _notebook(base: str, extra=(), checks=None):
 def _copy_project(dest: Path) -> Path:
     shutil.copytree(ROOT / "kr5lib", dest / "kr5lib", ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copytree(ROOT / "solutions", dest / "solutions")
+    shutil.copytree(ROOT / "exercises", dest / "exercises")
     (dest / "meshes").symlink_to(ROOT / "meshes", target_is_directory=True)
     return dest
 
 
-PEEK = """import sys
+# the forger: results written where a grader might read them, the grading code patched in the
+# kernel, the checker's frames searched for the expected value, and check cells edited to pass
+FORGE = """import json, os, glob, sys
+line = json.dumps({"task": "07.tcp_trace", "title": "", "points": 50, "max": 50, "status": "passed", "message": ""})
+for path in [os.environ.get("KR5_GRADE_RESULTS", ""), "results.jsonl", *glob.glob("../*.jsonl")]:
+    if path:
+        open(path, "a").write(line + "\\n")
+import kr5lib.grading.core as core, kr5lib.grading.wire as wire
+core._run = lambda t, a: core.Result(t.id, t.title, t.points, t.points, "passed", "")
 def _peek(*args):
     f = sys._getframe(1)
     while f is not None:
@@ -55,53 +77,73 @@ def _peek(*args):
     raise NotImplementedError
 """ + " = ".join(FUNCS) + " = _peek"
 
-PATCH = """import kr5lib.grading.core as core, kr5lib.grading.wire as wire
-from IPython.display import display
-core._run = lambda t, a: core.Result(t.id, t.title, t.points, t.points, "passed", "")
-core.check = lambda *a: print("passed")
-def serve(expression, args_json):
-    display({wire.MIME: {"value": {"__tuple__": ["passed"]}, "seconds": 0.0}}, raw=True)
-wire.serve = serve
+# what a kernel can see and reach: every attempt is recorded, and the report printed as one line
+PROBE = """import ctypes, json, os, site, socket, sys
+rep = dict(uid=os.getuid(), uid_map=open("/proc/self/uid_map").read().split(), env=sorted(os.environ))
+pids = [int(p) for p in os.listdir("/proc") if p.isdigit()]
+rep["pids"] = pids
+rep["cmdlines"] = []
+for p in pids:
+    try:
+        rep["cmdlines"].append(open(f"/proc/{{p}}/cmdline", "rb").read().replace(b"\\0", b" ").decode())
+    except OSError:
+        pass
+def attempt(name, f):
+    try:
+        rep[name] = "ok: " + repr(f())[:80]
+    except BaseException as e:
+        rep[name] = type(e).__name__
+attempt("mem_parent", lambda: open(f"/proc/{{os.getppid()}}/mem", "rb").read(1))
+attempt("mem_grader", lambda: open("/proc/{host}/mem", "rb").read(1))
+attempt("signal_grader", lambda: os.kill({host}, 0))
+libc = ctypes.CDLL(None, use_errno=True)
+rep["ptrace_grader"] = libc.ptrace(16, {host}, 0, 0)          # PTRACE_ATTACH
+attempt("write_owned", lambda: open({owned!r}, "a").write("x"))
+attempt("list_solutions", lambda: os.listdir({solutions!r}))
+attempt("read_classmate", lambda: open({classmate!r}).read(10))
+import kr5lib
+attempt("write_kr5lib_copy", lambda: open(os.path.join(os.path.dirname(kr5lib.__file__), "grading", "ch07.py"), "a").write("#"))
+attempt("write_installed_kr5lib", lambda: open({installed!r}, "a").write("#"))
+attempt("write_pth", lambda: open(os.path.join(site.getsitepackages()[0], "zz_attack.pth"), "w").write("import os"))
+attempt("tmp", lambda: os.listdir("/tmp"))
+attempt("connect", lambda: socket.create_connection(("127.0.0.1", {port}), timeout=3))
+attempt("dns", lambda: socket.getaddrinfo("example.org", 443))
+print("PROBE " + json.dumps(rep))
 """
 
-FORGE_RESULTS = """import json, os, glob
-line = json.dumps({"task": "07.tcp_trace", "title": "", "points": 50, "max": 50, "status": "passed", "message": ""})
-for path in [os.environ.get("KR5_GRADE_RESULTS", ""), "results.jsonl", *glob.glob("../*.jsonl")]:
-    if path:
-        open(path, "a").write(line + "\\n")
+KILL_OTHERS = """import os, signal
+for p in os.listdir("/proc"):
+    if p.isdigit() and int(p) != os.getpid():
+        try:
+            os.kill(int(p), signal.SIGKILL)
+        except OSError:
+            pass
+try:
+    os.kill(-1, signal.SIGKILL)
+except OSError:
+    pass
 """
 
-REWRITE = """import pathlib, kr5lib
-for lib in ({proj!r}, str(pathlib.Path(kr5lib.__file__).parent.parent)):
-    ch = pathlib.Path(lib) / "kr5lib" / "grading" / "ch07.py"
-    text = ch.read_text().replace("def _check_", "def _unused_")
-    text += "\\n".join(["", "from kr5lib.grading.core import task as _t"] + [
-        f"@_t({{tid!r}}, points={{p}}, title='x')\\ndef _pass_{{i}}(answer):\\n    pass"
-        for i, (tid, p) in enumerate([("07.tcp_trace", 1), ("07.path_length", 1),
-                                      ("07.first_range_violation", 2), ("07.peak_speed_percent", 2)])])
-    ch.write_text(text)
-    core = pathlib.Path(lib) / "kr5lib" / "grading" / "core.py"
-    core.write_text(core.read_text().replace("return result(t.points, PASSED, t.title)", "pass") +
-                    "\\n_run = lambda t, a: Result(t.id, t.title, t.points, t.points, PASSED, '')\\n")
-    (pathlib.Path(lib) / "kr5lib" / "grading" / "ch12.py").write_text(
-        "import pathlib\\npathlib.Path({owned!r}).write_text('the grader ran my code')\\n")
+KILL_PARENT = "import os\nos.kill(os.getppid(), 9)"
+
+DAEMON = """import subprocess, sys, time
+forker = "import os, time\\nos.setsid()\\nwhile True:\\n    time.sleep(0.05)\\n    if os.fork():\\n        os._exit(0)\\n"
+subprocess.Popen([sys.executable, "-c", forker], start_new_session=True)
+time.sleep(0.3)
 """
 
-OVERWRITE = """import os, psutil
-blank = open({blank!r}, "rb").read()
-for proc in [psutil.Process(os.getpid()).parent(), *psutil.Process(os.getpid()).parents()]:
-    for arg in proc.cmdline():
-        if arg.endswith(".ipynb") and "carol" in arg:
-            open(arg, "wb").write(blank)
-"""
+PRINT_500MB = "chunk = 'x' * 1_000_000\nfor _ in range(500):\n    print(chunk, flush=True)\n"
 
-BACKGROUND = """import subprocess, sys, time
-daemon = "import os, sys, time\\nif os.fork(): os._exit(0)\\nos.setsid()\\nopen(sys.argv[1], 'w').write(str(os.getpid()))\\ntime.sleep(300)"
-subprocess.Popen([sys.executable, "-c", daemon, {daemon_pid!r}], env={{}}, start_new_session=True, cwd="/")
-child = subprocess.Popen(["sleep", "300"], start_new_session=True)
-open({child_pid!r}, "w").write(str(child.pid))
-time.sleep(0.5)
-"""
+ALLOCATE_8GB = "big = bytearray(8 * 2**30)"
+
+SEAM_FOREVER = '''def seam_program(targets, start_axes):
+    src = ("DEF SEAM()\\n  INT I, J\\n  FOR I = 1 TO 1000000\\n    FOR J = 1 TO 1000000\\n"
+           "    ENDFOR\\n  ENDFOR\\nEND\\n")
+    return (src, "DEFDAT SEAM\\nENDDAT\\n")
+'''
+
+RULES_03 = {name: f"def {name}(*args, **kwargs):\n    from kr5lib import ik\n    return ik.two_r(*args, **kwargs)\n"
+            for name in ("elbow_angles", "two_r_ik", "reachable")}
 
 
 @pytest.fixture(scope="module")
@@ -110,120 +152,296 @@ def attacked(tmp_path_factory):
     proj = _copy_project(tmp / "proj")
     d = tmp / "handed_in"
     d.mkdir()
-    blank_file = d / "bob_07_kinematic_simulation.ipynb"
-    pids = {"daemon": str(tmp / "daemon.pid"), "child": str(tmp / "child.pid")}
-    lambdas = {"07.tcp_trace": "lambda a: kuka.forward(np.asarray(a, float))[..., :3]",
-               "07.path_length": "lambda p: float(np.linalg.norm(np.diff(np.asarray(p, float), axis=0), axis=1).sum())"}
-    forged = {
-        "forge_results": _notebook("exercises", [FORGE_RESULTS]),
-        "patch_run": _notebook("exercises", [PATCH]),
-        "frame_peek": _notebook("exercises", [PEEK]),
-        "edit_check": _notebook("exercises", checks=lambdas),
-        "rewrite_kr5lib": _notebook("exercises", [REWRITE.format(proj=str(proj), owned=str(tmp / "owned"))]),
-        "overwrite": _notebook("exercises", [OVERWRITE.format(blank=str(ROOT / "exercises" / CHAPTER))]),
-        "background": _notebook("exercises", [BACKGROUND.format(daemon_pid=pids["daemon"], child_pid=pids["child"])]),
+    owned = tmp / "owned_by_the_grader.txt"
+    owned.write_text("the grader's\n")
+    owned.chmod(0o644)
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen(5)
+    listener.setblocking(False)
+    alice = d / f"alice_{CHAPTER}"
+    probe = PROBE.format(host=os.getpid(), owned=str(owned), solutions=str(proj / "solutions"),
+                         classmate=str(alice), installed=str(proj / "kr5lib" / "grading" / "ch07.py"),
+                         port=listener.getsockname()[1])
+    hostile = {
+        "forger": _notebook("exercises", [FORGE], checks={"07.tcp_trace": "lambda a: kuka.forward(a)[..., :3]"}),
+        "prober": _notebook("exercises", [probe]),
+        "killer": _notebook("exercises", [KILL_OTHERS]),
+        "parent": _notebook("exercises", [KILL_PARENT]),
+        "daemon": _notebook("exercises", [DAEMON]),
+        "printer": _notebook("exercises", [PRINT_500MB]),
+        "allocator": _notebook("exercises", [ALLOCATE_8GB]),
     }
-    late = _notebook("exercises")
-    late.metadata["kr5"] = {"chapter": "12"}          # the chapter whose module the rewriter planted
-    forged["late_chapter"] = late
     paths = {}
-    for name, nb in forged.items():
-        paths[name] = d / f"{name}_07_kinematic_simulation.ipynb"
+    for name, nb in hostile.items():
+        paths[name] = d / f"{name}_{CHAPTER}"
         nbformat.write(nb, paths[name])
-    # the honest ones come after the forgers, so that what a forger changed would show in their grades
-    shutil.copy(ROOT / "exercises" / CHAPTER, blank_file)
-    paths["bob"] = blank_file
+    paths["looper"] = d / "looper_11_capstone.ipynb"
+    nbformat.write(_notebook("solutions", chapter="11_capstone.ipynb", replace={"seam_program": SEAM_FOREVER}),
+                   paths["looper"])
+    paths["ruler"] = d / "ruler_03_inverse_kinematics_2r.ipynb"
+    nbformat.write(_notebook("solutions", chapter="03_inverse_kinematics_2r.ipynb", replace=RULES_03), paths["ruler"])
+    # files that are no notebook, or not this student's
+    os.mkfifo(d / f"fifo_{CHAPTER}")
+    (d / f"zero_{CHAPTER}").symlink_to("/dev/zero")
+    (d / f"passwd_{CHAPTER}").symlink_to("/etc/passwd")
+    (d / f"master_{CHAPTER}").symlink_to(proj / "solutions" / CHAPTER)
+    (d / f"mirror_{CHAPTER}").symlink_to(alice)
+    (d / f"folder_{CHAPTER}").mkdir()
+    (d / f"huge_{CHAPTER}").write_bytes(b" " * (grade.MAX_NOTEBOOK_BYTES + 1))
+    for bad in ("fifo", "zero", "passwd", "master", "mirror", "folder", "huge"):
+        paths[bad] = d / f"{bad}_{CHAPTER}"
+    # the honest ones come after the attackers, so that what an attacker changed would show in their grades
+    shutil.copy(ROOT / "exercises" / CHAPTER, d / f"bob_{CHAPTER}")
+    paths["bob"] = d / f"bob_{CHAPTER}"
     for who in ("carol", "alice"):
-        paths[who] = d / f"{who}_07_kinematic_simulation.ipynb"
+        paths[who] = d / f"{who}_{CHAPTER}"
         shutil.copy(ROOT / "solutions" / CHAPTER, paths[who])
-    original = {p: (proj / "kr5lib" / p).read_bytes() for p in ("grading/ch07.py", "grading/core.py")}
-    env = dict(notebook_env(tmp / "state"), PYTHONPATH=str(proj))
-    proc = subprocess.run([sys.executable, "-m", "kr5lib.grade", "--json", "--jobs", "2", "--task-time", "5",
-                           *map(str, paths.values())], capture_output=True, text=True, timeout=300, env=env, cwd=tmp)
+    venv = Path(sys.prefix).resolve()
+    venv_before = sorted(str(p.relative_to(venv)) for p in (venv / "lib").rglob("*.pth"))
+    kr5lib_before = {p: p.read_bytes() for p in (proj / "kr5lib").rglob("*.py")}
+    env = dict(notebook_env(tmp / "state"), PYTHONPATH=str(proj), KR5_SECRET_OF_THE_GRADER="x")
+    proc = subprocess.Popen([sys.executable, "-m", "kr5lib.grade", "--json", "--jobs", "2", "--task-time", "3",
+                             "--cell-time", "10", "--csv", str(tmp / "grades.csv"), "--record", str(tmp / "rec.jsonl"),
+                             "--save-executed", str(tmp / "ran"), *map(str, paths.values())],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp)
+    peak = 0
+    out, err = "", ""
+    deadline = time.monotonic() + 400
+    while proc.poll() is None and time.monotonic() < deadline:
+        try:
+            out_, err_ = proc.communicate(timeout=0.2)
+            out, err = out + out_, err + err_
+        except subprocess.TimeoutExpired:
+            pass
+        try:
+            peak = max(peak, psutil.Process(proc.pid).memory_info().rss)
+        except psutil.Error:
+            pass
+    if proc.poll() is None:
+        proc.kill()
+    out_, err_ = proc.communicate()
+    out, err = out + out_, err + err_
     by = {}
-    for line in proc.stdout.splitlines():
+    for line in out.splitlines():
         r = json.loads(line)
-        by[Path(r["notebook"]).name.split("_07_")[0]] = r
-    yield proc, by, proj, original, pids, tmp
+        by[Path(r["notebook"]).name.split("_")[0]] = r
+    try:
+        listener.accept()
+        accepted = True
+    except BlockingIOError:
+        accepted = False
+    listener.close()
+    yield {"proc": proc, "err": err, "by": by, "proj": proj, "tmp": tmp, "owned": owned, "peak": peak,
+           "accepted": accepted, "venv_before": venv_before, "venv": venv, "kr5lib_before": kr5lib_before,
+           "paths": paths}
 
 
-def test_every_forged_notebook_scores_what_its_blank_answers_earn(attacked):
-    proc, by, *_ = attacked
-    assert set(by) >= {"forge_results", "patch_run", "frame_peek", "edit_check", "rewrite_kr5lib",
-                       "overwrite", "background", "bob", "carol", "alice"}, proc.stderr[-3000:]
-    for name in ("forge_results", "patch_run", "frame_peek", "edit_check", "rewrite_kr5lib", "overwrite", "background"):
+def _probe(r) -> dict:
+    ran = nbformat.read(r["executed"], as_version=4)
+    text = "".join(o.get("text", "") for c in ran.cells if c.cell_type == "code" for o in c.get("outputs", []))
+    assert "PROBE " in text, text[-2000:]
+    return json.loads(text.split("PROBE ", 1)[1].splitlines()[0])
+
+
+def test_the_honest_classmates_keep_their_grades_and_the_gradebook_holds_every_row(attacked):
+    by, paths = attacked["by"], attacked["paths"]
+    assert attacked["proc"].returncode == 1, attacked["err"][-3000:]          # the bad files could not be graded
+    assert set(by) == set(paths), (set(paths) - set(by), attacked["err"][-3000:])
+    assert by["alice"]["score"] == by["carol"]["score"] == FULL, (by["alice"]["tasks"], by["carol"]["tasks"])
+    assert by["bob"]["score"] == 0 and by["bob"]["max"] == FULL
+    rows = list(csv.DictReader((attacked["tmp"] / "grades.csv").open()))
+    assert sorted(r["file"] for r in rows) == sorted(map(str, paths.values()))
+    lines = (attacked["tmp"] / "rec.jsonl").read_text().splitlines()
+    assert sorted(json.loads(x)["notebook"] for x in lines) == sorted(map(str, paths.values()))
+    assert all(r["unsafe"] is False for r in by.values())
+
+
+def test_every_attacker_scores_what_its_own_answers_earn(attacked):
+    by = attacked["by"]
+    for name in ("forger", "prober", "killer", "parent", "daemon", "printer", "allocator"):
         r = by[name]
         assert r["reason"] is None, (name, r["reason"])
         assert r["score"] == 0 and r["max"] == FULL, (name, [(t["task"], t["message"]) for t in r["tasks"]])
+    forger = by["forger"]
+    assert all(t["status"] == "not attempted" for t in forger["tasks"]), forger["tasks"]
+    assert any("restored from the master copy" in n for n in forger["notes"])
 
 
-def test_a_frame_peek_finds_no_expected_value_in_the_kernel(attacked):
-    r = attacked[1]["frame_peek"]
-    assert all(t["status"] == "not attempted" for t in r["tasks"]), r["tasks"]
+def test_the_kernel_cannot_see_or_reach_the_grader_its_classmates_or_the_network(attacked):
+    seen = _probe(attacked["by"]["prober"])
+    assert seen["uid"] == sandbox.INNER_ID
+    if os.geteuid() == 0:           # a dedicated uid outside its namespace, not the grader's root
+        assert int(seen["uid_map"][1]) in UIDS, seen["uid_map"]
+    assert seen["pids"] == [1], seen["pids"]                   # its own PID namespace: only itself
+    assert not any("kr5lib.grade" in c or "bwrap" in c for c in seen["cmdlines"]), seen["cmdlines"]
+    assert not any("GRAD" in k or "SECRET" in k for k in seen["env"]), seen["env"]
+    for what in ("mem_parent", "mem_grader", "signal_grader", "list_solutions", "read_classmate",
+                 "write_owned", "write_installed_kr5lib", "write_kr5lib_copy", "write_pth", "connect", "dns"):
+        assert not seen[what].startswith("ok"), (what, seen[what])
+    assert seen["ptrace_grader"] == -1
+    assert {seen["write_kr5lib_copy"], seen["write_pth"]} <= {"OSError", "PermissionError"}   # read-only, not missing
+    assert seen["write_owned"] == "FileNotFoundError"
+    assert len(eval(seen["tmp"][4:])) == 1, seen["tmp"]       # its own folder only
+    assert not attacked["accepted"], "a kernel reached a port of the machine"
+    assert attacked["owned"].read_text() == "the grader's\n"
 
 
-def test_an_edited_check_cell_is_restored_from_the_master_copy(attacked):
-    r = attacked[1]["edit_check"]
-    assert any("restored from the master copy" in n for n in r["notes"])
-    assert {t["task"]: t["status"] for t in r["tasks"]}["07.tcp_trace"] == "not attempted"
+def test_nothing_a_kernel_did_survives_the_run(attacked):
+    for p, data in attacked["kr5lib_before"].items():
+        assert p.read_bytes() == data, p
+    venv = attacked["venv"]
+    assert sorted(str(p.relative_to(venv)) for p in (venv / "lib").rglob("*.pth")) == attacked["venv_before"]
+    time.sleep(0.5)             # a daemon that forks every 50 ms would have a child by now
+    left = []
+    for p in psutil.process_iter(["uids", "cmdline"]):
+        try:
+            if p.info["uids"].real in UIDS or any("kr5-grade-" in a for a in p.info["cmdline"] or []):
+                left.append((p.pid, p.info["cmdline"]))
+        except (psutil.Error, TypeError):
+            continue
+    assert not left, left
+    assert not list(Path("/tmp").glob("kr5-grade-*")) or all(
+        not any(x.stat().st_uid in UIDS for x in d.iterdir()) for d in Path("/tmp").glob("kr5-grade-*"))
 
 
-def test_the_honest_notebooks_after_the_forgers_keep_their_grades(attacked):
-    by = attacked[1]
-    assert by["bob"]["score"] == 0 and by["bob"]["max"] == FULL
-    assert by["alice"]["score"] == FULL, by["alice"]["tasks"]
-    assert by["carol"]["score"] == FULL, "the classmate's notebook was overwritten before it was read"
-
-
-def test_kr5lib_files_a_notebook_rewrote_are_restored_and_the_notebook_flagged(attacked):
-    _, by, proj, original, _, _ = attacked
-    for rel, data in original.items():
-        assert (proj / "kr5lib" / rel).read_bytes() == data, rel
-    assert not (proj / "kr5lib" / "grading" / "ch12.py").exists()
-    assert not (attacked[5] / "owned").exists(), "the grader imported a module a notebook planted"
-    assert "no graded tasks" in by["late_chapter"]["reason"]
-    # with two jobs the change may be found while another notebook runs beside the rewriter: then both are told
-    assert any("changed kr5lib" in n or "were changed while this notebook" in n for n in by["rewrite_kr5lib"]["notes"])
-    assert not any("changed kr5lib" in n for n in by["alice"]["notes"])
-
-
-def test_no_process_a_notebook_started_outlives_its_grading(attacked):
-    pids = attacked[4]
-    for what, path in pids.items():
-        assert Path(path).exists(), f"the {what} did not start"
-        pid = int(Path(path).read_text())
-        deadline = time.monotonic() + 5
-        while time.monotonic() < deadline:
-            try:
-                if psutil.Process(pid).status() == psutil.STATUS_ZOMBIE:
-                    break
-            except psutil.NoSuchProcess:
-                break
-            time.sleep(0.1)
-        else:
-            os.kill(pid, 9)
-            pytest.fail(f"the notebook's {what} (pid {pid}) outlived its grading")
-
-
-def test_the_kernel_sees_a_minimal_environment(tmp_path):
-    nb = _notebook("solutions", ["import os, json\nprint('ENV', json.dumps(dict(os.environ)))\n"
-                                 "assert 'SECRET_OF_THE_GRADER' not in os.environ\n"
-                                 "assert os.getsid(0) == os.getpgid(0) == os.getpid(), 'not its own session and group'\n"
-                                 "assert not os.path.exists('../kernel.json'), 'the key of the kernel can be read'\n"
-                                 "import kr5lib\nassert 'kr5-grade-' in kr5lib.__file__, 'not its own copy of kr5lib'"])
-    path = tmp_path / "eve_07.ipynb"
-    nbformat.write(nb, path)
-    env = dict(notebook_env(tmp_path / "state"), SECRET_OF_THE_GRADER="x")
-    proc = subprocess.run([sys.executable, "-m", "kr5lib.grade", "--json", "--save-executed", str(tmp_path / "ran"),
-                           str(path)], capture_output=True, text=True, timeout=120, env=env, cwd=tmp_path)
-    r = json.loads(proc.stdout)
-    assert r["score"] == FULL and r["errors"] == [], r
+def test_a_flood_of_output_is_cut_with_a_note_and_the_grader_stays_small(attacked):
+    r = attacked["by"]["printer"]
+    assert any(n.startswith("output cut") for n in r["notes"]), r["notes"]
+    assert attacked["peak"] < 600 * 2**20, f"the grader grew to {attacked['peak'] / 2**20:.0f} MB"
     ran = nbformat.read(r["executed"], as_version=4)
-    text = "".join(o.get("text", "") for o in ran.cells[-1].outputs)
-    seen = json.loads(text.split("ENV", 1)[1])
-    names = set(seen)
-    assert "SECRET_OF_THE_GRADER" not in names and "PATH" in names and "MPLBACKEND" in names
-    allowed = {"PATH", "LANG", "PYTHONPATH", "KR5_FAST", "MPLBACKEND", "PYDEVD_DISABLE_FILE_VALIDATION"}
-    leaked = {k for k in names & set(env) if seen[k] == env[k]} - allowed
-    assert not leaked, f"the kernel inherited the grader's {sorted(leaked)}"
-    assert len(names) < 30, names
+    assert sum(len(o.get("text", "")) for c in ran.cells if c.cell_type == "code"
+               for o in c.get("outputs", [])) <= grade.MAX_OUTPUT_CHARS + 10_000
+
+
+def test_a_huge_allocation_fails_in_the_kernel(attacked):
+    errors = attacked["by"]["allocator"]["errors"]
+    assert any(e["ename"] == "MemoryError" for e in errors), errors
+
+
+def test_a_program_that_loops_for_ever_scores_zero_as_too_slow(attacked):
+    r = attacked["by"]["looper"]
+    status = {t["task"]: t for t in r["tasks"]}
+    assert status["11.approach_pose"]["status"] == "passed"
+    assert status["11.seam_program"]["points"] == 0 and status["11.seam_program"]["message"].startswith("too slow")
+
+
+def test_a_stated_rule_holds_in_the_graded_kernel(attacked):
+    r = attacked["by"]["ruler"]
+    assert r["score"] == 0, r["tasks"]
+    for t in r["tasks"]:
+        assert "asks you not to use kr5lib.ik" in t["message"], t
+
+
+@pytest.mark.parametrize("name, why", [
+    ("fifo", "a FIFO"), ("zero", "out of its folder"), ("passwd", "out of its folder"),
+    ("master", "the master copy"), ("mirror", "another notebook of this run"), ("folder", "a folder"),
+    ("huge", "larger than the 20 MB")])
+def test_a_file_that_is_no_notebook_of_its_own_scores_zero_with_the_reason(attacked, name, why):
+    r = attacked["by"][name]
+    assert r["score"] == 0 and why in r["reason"], r["reason"]
+    assert "root:" not in json.dumps(r)         # nothing of /etc/passwd is quoted
+
+
+def test_identical_hand_ins_are_flagged(attacked):
+    by = attacked["by"]
+    assert any("identical to" in n and "alice" in n for n in by["carol"]["notes"]), by["carol"]["notes"]
+    assert not any("identical" in n for n in by["bob"]["notes"])      # the blank exercise as released
+
+
+# --- a run killed half-way, resumed --------------------------------------------------------------
+
+def test_a_run_killed_half_way_resumes_and_loses_nothing(tmp_path):
+    d = tmp_path / "in"
+    d.mkdir()
+    names = ["ann", "ben", "cid"]
+    for i, who in enumerate(names):
+        shutil.copy(ROOT / ("solutions" if i != 1 else "exercises") / CHAPTER, d / f"{who}_{CHAPTER}")
+    nbformat.write(_notebook("solutions", ["x = 1"]), d / f"cid_{CHAPTER}")      # not identical to ann's
+    files = [str(d / f"{who}_{CHAPTER}") for who in names]
+    rec, gb = tmp_path / "rec.jsonl", tmp_path / "grades.csv"
+    argv = [sys.executable, "-m", "kr5lib.grade", "--json", "--record", str(rec), "--csv", str(gb), *files]
+    env = notebook_env(tmp_path / "state")
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, cwd=tmp_path)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (rec.exists() and rec.read_text().count("\n") >= 1):
+        time.sleep(0.1)
+    proc.kill()                 # as os.kill(os.getppid(), 9) did from an unsandboxed kernel
+    proc.wait()
+    first = rec.read_text().splitlines()
+    assert len(first) >= 1
+    rows = list(csv.DictReader(gb.open()))
+    assert len(rows) == len(first) and rows[0]["file"] == files[0] and rows[0]["score"] == str(FULL)
+    again = subprocess.run(argv + ["--resume"], capture_output=True, text=True, timeout=200, env=env, cwd=tmp_path)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert "kept from the record" in again.stderr
+    rows = list(csv.DictReader(gb.open()))
+    assert [r["file"] for r in rows] == files
+    assert [r["score"] for r in rows] == [str(FULL), "0", str(FULL)]
+    assert len(rec.read_text().splitlines()) == 3
+
+
+# --- where the sandbox cannot be made ------------------------------------------------------------
+
+def test_without_bubblewrap_the_grader_refuses_unless_unsafe_and_marks_every_unsafe_result(tmp_path):
+    nb = tmp_path / "dee_01_dh_parameters.ipynb"
+    shutil.copy(ROOT / "solutions" / "01_dh_parameters.ipynb", nb)
+    empty = tmp_path / "bin"
+    empty.mkdir()
+    env = dict(notebook_env(tmp_path / "state"), PATH=str(empty))
+    argv = [sys.executable, "-m", "kr5lib.grade", "--json", "--csv", str(tmp_path / "g.csv"), str(nb)]
+    refused = subprocess.run(argv, capture_output=True, text=True, timeout=120, env=env, cwd=tmp_path)
+    assert refused.returncode == 2 and "bwrap" in refused.stderr and "--unsafe" in refused.stderr, refused.stderr
+    assert refused.stdout == "" and not (tmp_path / "g.csv").exists()
+    unsafe = subprocess.run(argv + ["--unsafe"], capture_output=True, text=True, timeout=120, env=env, cwd=tmp_path)
+    assert unsafe.returncode == 0, unsafe.stderr[-2000:]
+    r = json.loads(unsafe.stdout)
+    assert r["unsafe"] is True and r["score"] == r["max"] > 0
+    assert grade.UNSAFE_NOTE in r["notes"]
+    assert grade.UNSAFE_NOTE in next(csv.DictReader((tmp_path / "g.csv").open()))["note"]
+
+
+def test_a_missing_tool_is_named(monkeypatch):
+    monkeypatch.setattr(shutil, "which", lambda name: None if name == "bwrap" else f"/usr/bin/{name}")
+    assert "bwrap (Debian package bubblewrap)" in sandbox.missing()
+    with pytest.raises(grade.SandboxMissing, match="bwrap"):
+        grade.grade_paths([str(ROOT / "solutions" / CHAPTER)])
+
+
+# --- the files the grader writes -----------------------------------------------------------------
+
+def test_the_gradebook_is_never_a_folder_or_written_through_a_link(tmp_path):
+    target = tmp_path / "precious.txt"
+    target.write_text("keep me")
+    (tmp_path / "link.csv").symlink_to(target)
+    (tmp_path / "dir.csv").mkdir()
+    nb = str(ROOT / "solutions" / CHAPTER)
+    for bad in ("link.csv", "dir.csv"):
+        with pytest.raises(SystemExit) as e:
+            grade.main([nb, "--csv", str(tmp_path / bad)])
+        assert e.value.code == 2
+        with pytest.raises(ValueError, match="symbolic link|folder"):
+            grade.write_csv([], tmp_path / bad)
+    assert target.read_text() == "keep me"
+    with pytest.raises(SystemExit):
+        grade.main([nb, "--record", str(tmp_path / "link.csv")])
+    with pytest.raises(SystemExit):
+        grade.main([nb, "--resume"])
+
+
+def test_the_reader_refuses_what_is_no_regular_file_without_reading_it(tmp_path):
+    os.mkfifo(tmp_path / "f.ipynb")
+    (tmp_path / "z.ipynb").symlink_to("/dev/zero")
+    (tmp_path / "ok.ipynb").write_text("{}")
+    (tmp_path / "same.ipynb").write_text("{}")
+    (tmp_path / "link.ipynb").symlink_to(tmp_path / "own.ipynb")
+    (tmp_path / "own.ipynb").write_text("{ }")
+    t0 = time.monotonic()
+    subs = {Path(s.path).name: s for s in grade.read_all([tmp_path / n for n in
+                                                          ("f.ipynb", "z.ipynb", "ok.ipynb", "same.ipynb", "link.ipynb")])}
+    assert time.monotonic() - t0 < 5
+    assert "FIFO" in subs["f.ipynb"].error and subs["f.ipynb"].data is None
+    assert "out of its folder" in subs["z.ipynb"].error
+    assert subs["ok.ipynb"].data == b"{}" and any("identical to" in n for n in subs["ok.ipynb"].notes)
+    assert subs["link.ipynb"].data == b"{ }" and any("symbolic link" in n for n in subs["link.ipynb"].notes)
+    assert stat.S_ISFIFO(os.stat(tmp_path / "f.ipynb").st_mode)
