@@ -6,6 +6,7 @@ command over small notebooks that pass, fail, raise, hang and crash.
 import csv
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -466,3 +467,113 @@ def test_grade_prints_a_table_without_json(tmp_path):
     assert f"frank_07.ipynb (frank, chapter 07): {CH07_MAX - _points('07.path_length')} / {CH07_MAX} points" in out
     assert "07.path_length" in out and "not yet" in out
     assert "should be" not in out            # a graded message does not give the expected value away
+
+
+# --- the rules a task's text states ----------------------------------------------------------------
+
+_RULE = re.compile(r"(?:do\s+not\s+call|but\s+not|such\s+as|without)\s+"
+                   r"((?:`[^`]+`(?:\s*,\s*|\s+or\s+|\s+and\s+)?)+)", re.I)
+
+
+def _stated_rules():
+    """(task id, name) for every "do not call `X`" of the exercises' texts: a rule in a chapter's
+    first cell holds for all its tasks, one in a section for the tasks checked in that section."""
+    found = []
+    for path in sorted((ROOT / "solutions").glob("*.ipynb")):
+        cells = nbformat.read(path, as_version=4).cells
+        chapter = path.name[:2]
+        for i, c in enumerate(cells):
+            if c.cell_type != "markdown":
+                continue
+            names = [n for m in _RULE.finditer(c.source) for n in re.findall(r"`([^`]+)`", m.group(1))]
+            if not names:
+                continue
+            if i == 0:
+                tids = [t.id for t in core.tasks_of(chapter)]
+            else:
+                end = next((j for j in range(i + 1, len(cells)) if cells[j].cell_type == "markdown"
+                            and cells[j].source.lstrip().startswith("## ")), len(cells))
+                tids = [m for cc in cells[i:end] if cc.cell_type == "code"
+                        for m in re.findall(r'grading\.check\("(\d\d\.\w+)"', cc.source)]
+            for n in names:
+                n = n if n.startswith("kr5lib.") else f"kr5lib.{n}"
+                found += [(tid, n) for tid in tids]
+    return found
+
+
+RULES = _stated_rules()
+OWNED_RULES = [r for r in RULES if r[0][:2] not in ("05", "10")]
+
+
+def test_the_texts_state_rules_and_the_scan_finds_them():
+    assert ("03.two_r_ik", "kr5lib.ik") in RULES and ("02.flange_position", "kr5lib.kuka") in RULES
+    assert ("07.base_3point", "kr5lib.calibration") in RULES and ("08.ptp_fold", "kr5lib.krl") in RULES
+    assert ("04.rotation_abc", "kr5lib.ik") in RULES
+    assert len({tid for tid, _ in OWNED_RULES}) >= 30
+
+
+def _forbidden_target(name):
+    import importlib
+    import types
+    try:
+        mod = importlib.import_module(name)
+    except ImportError:
+        module, _, attr = name.rpartition(".")
+        return getattr(importlib.import_module(module), attr)
+    if not hasattr(mod, "__path__"):
+        return next(f for k, f in sorted(vars(mod).items()) if isinstance(f, types.FunctionType)
+                    and f.__module__ == mod.__name__ and not k.startswith("_"))
+    sub = importlib.import_module(f"{name}.emit") if name == "kr5lib.krl" else mod
+    return next(f for k, f in sorted(vars(sub).items()) if isinstance(f, types.FunctionType)
+                and f.__module__ == sub.__name__ and not k.startswith("_"))
+
+
+@pytest.mark.parametrize("task_id, name", OWNED_RULES, ids=[f"{t}-{n}" for t, n in OWNED_RULES])
+def test_each_stated_rule_is_enforced_with_a_message(task_id, name):
+    t = core.lookup(task_id)
+    assert any(name == f or name.startswith(f + ".") for f in t.forbid), (task_id, name, t.forbid)
+    target = _forbidden_target(name)
+
+    def answer(*args, **kwargs):
+        return target(*args, **kwargs)
+
+    r = core._run(t, answer)
+    assert r.points == 0 and r.status == core.NOT_YET, r
+    assert "asks you not to use" in r.message and target.__name__ in r.message, r.message
+
+
+def test_the_solutions_keep_to_their_rules():
+    from test_checkers import solution
+    for tid in sorted({tid for tid, _ in OWNED_RULES}):
+        r = core._run(core.lookup(tid), solution(tid))
+        assert r.passed, (tid, r.message)
+
+
+def test_a_forbidden_function_still_works_for_kr5lib_itself_and_comes_back_afterwards():
+    with core.forbidding(["kr5lib.ik"]):
+        assert kuka.inverse(kuka.forward(kuka.HOME)).shape[-1] == 6      # kuka.inverse calls ik: allowed
+        with pytest.raises(core.Forbidden, match="kr5lib.ik"):
+            ik.two_r(1.0, 1.0, 1.0, 1.0)
+    assert ik.two_r(1.0, 1.0, 1.0, 1.0).shape == (2, 2)
+
+
+# --- the student's name --------------------------------------------------------------------------
+
+@pytest.mark.parametrize("path, how, name", [
+    ("course/submitted/mo/ps03/Homework 3 - Mo.ipynb", "auto", "mo"),
+    ("course/submitted/mo/ps03/03_inverse_kinematics_2r.ipynb", "auto", "mo"),
+    ("in/lea_07_kinematic_simulation-Copy1.ipynb", "auto", "lea"),
+    ("in/lea_07_kinematic_simulation - Copy (2).ipynb", "auto", "lea"),
+    ("sam/07_kinematic_simulation - Copy.ipynb", "auto", "sam"),
+    ("course/submitted/mo/ps03/lea_07_kinematic_simulation.ipynb", "file", "lea"),
+    ("course/submitted/mo/ps03/lea_07_kinematic_simulation.ipynb", "folder", "ps03"),
+])
+def test_the_student_comes_from_nbgraders_folders_the_file_name_rule_or_the_folder(path, how, name):
+    from kr5lib.grade import student_of
+    assert student_of(path, "07_kinematic_simulation", how)[0] == name
+
+
+def test_a_file_name_off_the_rule_is_noted():
+    from kr5lib.grade import student_of
+    name, notes = student_of("handed_in/Homework 3 - Mo.ipynb", "03_inverse_kinematics_2r")
+    assert name == "handed_in" and "does not follow the rule" in notes[0]
