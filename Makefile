@@ -24,6 +24,8 @@ ROOT_FLAG := $(if $(filter 0,$(shell id -u)),--allow-root,)
 
 .PHONY: lab test install bench exercises site clean
 
+# The system step, once, as root (Debian): apt-get install python3 make chromium bubblewrap util-linux
+# (chromium for the browser checks of make test, bubblewrap for the sandbox of python -m kr5lib.grade).
 install: $(STAMP)
 
 $(STAMP): environment.txt pyproject.toml
@@ -37,6 +39,7 @@ $(STAMP): environment.txt pyproject.toml
 	  || { echo "could not turn nbgrader's server extensions off"; exit 1; }
 	$(BIN)/jupyter labextension disable --level=sys_prefix @jupyter/nbgrader >/dev/null 2>&1 \
 	  || { echo "could not turn nbgrader's lab extension off"; exit 1; }
+	@command -v bwrap >/dev/null || echo "note: bubblewrap (bwrap) is not installed: python -m kr5lib.grade will refuse to grade until it is (apt-get install bubblewrap)"
 	touch $(STAMP)
 
 # The whole project is the lab's root (notebooks/ and exercises/ side by side); the printed

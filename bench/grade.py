@@ -1,15 +1,17 @@
-"""Benchmark of the grade command: a class of 30 handed-in notebooks, graded with two jobs.
+"""Benchmark of the grade command, in its sandbox: a class of 30 handed-in notebooks graded with two
+jobs, the sandbox's own cost per notebook, and the grader's memory while notebooks print 500 MB.
 
-Target (issue 10): a class of 30 notebooks without hangs grades in under 60 s on a 2-core
-machine. The class is made of the chapters' solutions with some answers swapped for the blank
-exercise's cells (so every notebook scores something between zero and full). Prints the
-figures and checks the gradebook's totals against the answers each notebook holds; it
-asserts nothing about time.
+Targets: 30 notebooks in under 30 s on a 2-core machine at low load; the sandbox costs under 0.3 s a
+notebook; the grader stays under 300 MB whatever a cell prints. The class is made of the chapters'
+solutions with some answers swapped for the blank exercise's cells (so every notebook scores something
+between zero and full). Prints the figures (and the load average they were taken at) and checks the
+gradebook's totals against the answers each notebook holds; it asserts nothing about time.
 
-    .venv/bin/python bench/grade.py [--jobs 2] [--students 30]
+    .venv/bin/python bench/grade.py [--jobs 2] [--students 30] [--repeat 3]
 """
 import argparse
 import csv
+import json
 import os
 import subprocess
 import sys
@@ -18,6 +20,7 @@ import time
 from pathlib import Path
 
 import nbformat
+import psutil
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -44,31 +47,89 @@ def make_class(folder: Path, n: int) -> dict:
     return made
 
 
+def _run_grader(argv, cwd, env) -> tuple[float, int, subprocess.CompletedProcess]:
+    """Wall time, peak resident memory (bytes) of the grader process, and its output."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "kr5lib.grade", *argv], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=cwd, env=env)
+    peak, out, err = 0, "", ""
+    while proc.poll() is None:
+        try:
+            o, e = proc.communicate(timeout=0.2)
+            out, err = out + o, err + e
+        except subprocess.TimeoutExpired:
+            pass
+        try:
+            peak = max(peak, psutil.Process(proc.pid).memory_info().rss)
+        except psutil.Error:
+            pass
+    o, e = proc.communicate()
+    return time.perf_counter() - t0, peak, subprocess.CompletedProcess(argv, proc.returncode, out + o, err + e)
+
+
+def sandbox_cost(folder: Path, repeat: int) -> tuple[float, float]:
+    """Mean seconds a notebook (chapter 01's solution) takes in the sandbox and without it."""
+    from kr5lib import grade
+    paths = []
+    for k in range(repeat):
+        paths.append(folder / f"s{k}_01_dh_parameters.ipynb")
+        nb = nbformat.read(ROOT / "solutions" / "01_dh_parameters.ipynb", as_version=4)
+        nb.cells.append(nbformat.v4.new_code_cell(f"run = {k}"))       # not identical to one another
+        nbformat.write(nb, paths[-1])
+    means = []
+    for unsafe in (False, True):
+        rs = grade.grade_paths(paths, opts=grade.Options(unsafe=unsafe))
+        assert all(r["score"] == r["max"] for r in rs), [r["reason"] or r["tasks"] for r in rs]
+        means.append(sum(r["seconds"] for r in rs) / len(rs))
+    return means[0], means[1]
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--students", type=int, default=30)
+    p.add_argument("--repeat", type=int, default=3, help="notebooks graded each way for the sandbox's cost")
     args = p.parse_args()
+    print(f"load average at the start: {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} cores")
     with tempfile.TemporaryDirectory(prefix="kr5-bench-grade-") as tmp:
         tmp = Path(tmp)
         (tmp / "class").mkdir()
         made = make_class(tmp / "class", args.students)
         env = dict(os.environ)
         env.pop("KR5_FAST", None)             # the notebooks as students run them
-        t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-m", "kr5lib.grade", "--jobs", str(args.jobs), "--csv",
-                               str(tmp / "grades.csv"), *made], capture_output=True, text=True, cwd=tmp, env=env)
-        wall = time.perf_counter() - t0
+        wall, _, proc = _run_grader(["--jobs", str(args.jobs), "--json", "--csv", str(tmp / "grades.csv"), *made],
+                                    tmp, env)
         rows = list(csv.DictReader((tmp / "grades.csv").open()))
+        results = [json.loads(line) for line in proc.stdout.splitlines()]
+        (tmp / "cost").mkdir()
+        safe_s, unsafe_s = sandbox_cost(tmp / "cost", args.repeat)
+        (tmp / "flood").mkdir()
+        flood = []
+        for k in range(2):
+            nb = nbformat.read(ROOT / "exercises" / "01_dh_parameters.ipynb", as_version=4)
+            nb.cells.append(nbformat.v4.new_code_cell("chunk = 'x' * 1_000_000\nfor _ in range(500):\n"
+                                                      "    print(chunk, flush=True)"))
+            flood.append(str(tmp / "flood" / f"loud{k}_01_dh_parameters.ipynb"))
+            nbformat.write(nb, flood[-1])
+        flood_wall, peak, fproc = _run_grader(["--jobs", "2", "--json", "--cell-time", "60", *flood], tmp, env)
+        cut = sum(any(n.startswith("output cut") for n in json.loads(x)["notes"]) for x in fproc.stdout.splitlines())
     full = sum(1 for r in rows if r["score"] == r["max"])
     zero_blank = sum(1 for r in rows if made[r["file"]] and float(r["score"]) < float(r["max"]))
-    print(f"graded {len(rows)} notebooks with {args.jobs} job(s) in {wall:.1f} s "
-          f"({wall / max(len(rows), 1):.2f} s a notebook; target: 30 in under 60 s)")
+    per = [r["seconds"] for r in results]
+    print(f"graded {len(rows)} notebooks in the sandbox with {args.jobs} job(s) in {wall:.1f} s "
+          f"(goal: 30 in under 30 s at low load)")
+    print(f"time per notebook: {sum(per) / max(len(per), 1):.2f} s of one job on average "
+          f"(slowest {max(per, default=0):.1f} s); {wall / max(len(rows), 1):.2f} s of the run's wall time each")
+    print(f"the sandbox's own cost: {safe_s - unsafe_s:+.2f} s a notebook ({safe_s:.2f} s sandboxed, "
+          f"{unsafe_s:.2f} s with --unsafe, chapter 01, mean of {args.repeat}; goal: under 0.3 s)")
+    print(f"the grader's peak memory with two notebooks printing 500 MB each: {peak / 2**20:.0f} MB "
+          f"(goal: under 300 MB; {flood_wall:.1f} s; output cut and noted in {cut} of 2)")
     print(f"exit status {proc.returncode}; full marks: {full} (expected {sum(1 for v in made.values() if not v)}); "
           f"below full with blanked answers: {zero_blank} of {sum(1 for v in made.values() if v)}")
     notes = [r for r in rows if r["note"]]
     for r in notes[:5]:
         print(f"  note on {Path(r['file']).name}: {r['note'][:150]}")
+    print(f"load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
-"""Grade exercise notebooks: ``python -m kr5lib.grade NOTEBOOK... [--json] [--csv FILE] [--jobs N]``.
+"""Grade exercise notebooks: ``python -m kr5lib.grade NOTEBOOK... [--json] [--csv FILE] [--record FILE] [--jobs N]``.
 
 The student's code never decides its score. Every handed-in notebook is read into memory
-before the first one runs. For each, the grader:
+before the first one runs (regular files only, at most :data:`MAX_NOTEBOOK_BYTES`; a symbolic
+link only to a file in its own folder that is no other notebook of the run). For each, the grader:
 
 1. takes the chapter from the notebook's metadata (``metadata.kr5.chapter``, else the task ids
    of its check cells, else the file name ``NN_...``); a file name that says another chapter is
@@ -9,27 +10,34 @@ before the first one runs. For each, the grader:
 2. restores the check cells (``grading.check("NN.task", fn)``) and the locked cells from the
    master copy in ``solutions/`` (matched by cell id, else by position or task id), as nbgrader
    does;
-3. starts a kernel in its own session and process group, in a fresh temporary folder, with a
-   minimal environment and a fresh copy of kr5lib first on its path, and runs the cells one by
-   one (a cell that raises is listed and the run goes on; a cell that hangs is interrupted);
+3. starts a kernel in the sandbox of :mod:`kr5lib.sandbox` (its own namespaces and user, only
+   its own folder writable, a fresh read-only copy of kr5lib first on its path, a minimal
+   environment), and runs the cells one by one, each check line replaced by ``pass`` (a cell
+   that raises is listed and the run goes on; a cell that hangs is interrupted);
 4. runs each task's checker here, in the grader's own process, on a proxy of the student's
    function: a call sends the arguments to the kernel as plain data
-   (:mod:`kr5lib.grading.wire`), the kernel calls the function and hands back its value. The
+   (:mod:`kr5lib.grading.wire`), the kernel calls the function (with what the task forbids
+   made unavailable, see :func:`kr5lib.grading.core.forbidding`) and hands back its value. The
    expected values are computed here, from cases drawn with a secret seed of this run
-   (:func:`kr5lib.grading.core.case_rng`); messages say what is wrong, not what is right.
+   (:func:`kr5lib.grading.core.case_rng`); messages say what is wrong, not what is right. A
+   checker that interprets the returned value runs that part in a sandboxed subprocess
+   (:func:`kr5lib.grading.core.isolated`).
 
 Time is CPU time of the kernel (``--task-time``, per task): a task that uses it up is
 interrupted and scores zero as too slow; a kernel that dies or ignores the interrupt is
 restarted, the notebook is run again up to that point, and the other tasks are checked.
-When a notebook ends, its kernel's process group, session and every process it started are
-killed, and kr5lib's files on disk are compared with the copy read at the start (changed
-files are restored and the notebook is flagged).
+When a notebook ends, its kernel and every process it started are killed. ``--unsafe`` grades
+without the sandbox where it cannot be made (every result then says so); without it the grader
+refuses to grade there (exit status 2).
 
 The output is a table per notebook, or with ``--json`` one JSON object per line with the keys
 ``notebook``, ``student``, ``chapter``, ``score``, ``max``, ``tasks`` (task, title, points, max,
 status, message), ``errors`` (cells that raised), ``notes`` (flags such as a mislabelled file),
-``reason`` (why it could not be graded, or null) and ``seconds``. ``--csv FILE`` writes the
-gradebook: one row per notebook. The exit status is 1 when any notebook could not be graded.
+``reason`` (why it could not be graded, or null), ``seconds``, ``unsafe`` and ``sha256`` (of the
+file), each printed as soon as it is known. ``--record FILE`` appends each result to FILE as a
+JSON line, which ``--resume`` reads back; ``--csv FILE`` writes the gradebook (one row per
+notebook), renamed into place after every result. The exit status is 1 when any notebook could
+not be graded.
 
 >>> r = grade_paths(["no/such/06_missing.ipynb"])[0]
 >>> r["score"], r["reason"][:20]
