@@ -496,7 +496,9 @@ def kernel_env(tmp: Path, token: str | None) -> dict:
     where the grader must find them among its own)."""
     env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "LANG": os.environ.get("LANG", "C.UTF-8"),
            "HOME": str(tmp / "home"), "TMPDIR": str(tmp / "tmp"), "MPLBACKEND": "Agg",
-           "PYTHONPATH": str(tmp / "lib"), "PYDEVD_DISABLE_FILE_VALIDATION": "1"}
+           "PYTHONPATH": str(tmp / "lib"), "PYDEVD_DISABLE_FILE_VALIDATION": "1",
+           # one BLAS thread: threads count against the kernel's process limit, and jobs share the cores
+           "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
     if token:
         env["KR5_GRADE_RUN"] = token
     if os.environ.get("KR5_FAST"):
@@ -1490,12 +1492,12 @@ def main(argv=None) -> int:
     def progress(i, n, r):
         print(f"[{i}/{n}] {r['notebook']}: {r['score']:g}/{r['max']}" + (f" ({r['reason']})" if r["reason"] else "")
               + (" (kept from the record)" if id(r) in kept_ids else ""), file=sys.stderr, flush=True)
-        if record is not None and id(r) not in kept_ids:
-            record.append(r)
-        print(json.dumps(r, ensure_ascii=False) if args.json else format_report(r) + "\n", flush=True)
         known.append(r)
         if args.csv:
             write_csv(known, args.csv)
+        if record is not None and id(r) not in kept_ids:
+            record.append(r)                # last: a result recorded is in the gradebook too
+        print(json.dumps(r, ensure_ascii=False) if args.json else format_report(r) + "\n", flush=True)
 
     print(f"grading {len(args.notebooks)} notebook(s) with {max(args.jobs, 1)} job(s)"
           + (" WITHOUT the sandbox (--unsafe)" if args.unsafe else " in the sandbox") + " ...", file=sys.stderr, flush=True)

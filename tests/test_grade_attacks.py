@@ -354,31 +354,30 @@ def test_identical_hand_ins_are_flagged(attacked):
 def test_a_run_killed_half_way_resumes_and_loses_nothing(tmp_path):
     d = tmp_path / "in"
     d.mkdir()
-    names = ["ann", "ben", "cid"]
-    for i, who in enumerate(names):
-        shutil.copy(ROOT / ("solutions" if i != 1 else "exercises") / CHAPTER, d / f"{who}_{CHAPTER}")
-    nbformat.write(_notebook("solutions", ["x = 1"]), d / f"cid_{CHAPTER}")      # not identical to ann's
-    files = [str(d / f"{who}_{CHAPTER}") for who in names]
+    ch01 = "01_dh_parameters.ipynb"
+    shutil.copy(ROOT / "solutions" / ch01, d / f"ann_{ch01}")
+    shutil.copy(ROOT / "exercises" / ch01, d / f"ben_{ch01}")
+    files = [str(d / f"ann_{ch01}"), str(d / f"ben_{ch01}")]
+    full = sum(t.points for t in core.tasks_of("01"))
     rec, gb = tmp_path / "rec.jsonl", tmp_path / "grades.csv"
     argv = [sys.executable, "-m", "kr5lib.grade", "--json", "--record", str(rec), "--csv", str(gb), *files]
     env = notebook_env(tmp_path / "state")
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, cwd=tmp_path)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not (rec.exists() and rec.read_text().count("\n") >= 1):
-        time.sleep(0.1)
+        time.sleep(0.05)
     proc.kill()                 # as os.kill(os.getppid(), 9) did from an unsandboxed kernel
     proc.wait()
     first = rec.read_text().splitlines()
-    assert len(first) >= 1
-    rows = list(csv.DictReader(gb.open()))
-    assert len(rows) == len(first) and rows[0]["file"] == files[0] and rows[0]["score"] == str(FULL)
+    assert len(first) == 1, "the run ended before it could be stopped half-way"
+    rows = list(csv.DictReader(gb.open()))          # whole, never half-written, holding what was recorded
+    assert [(r["file"], r["score"]) for r in rows][:1] == [(files[0], str(full))]
     again = subprocess.run(argv + ["--resume"], capture_output=True, text=True, timeout=200, env=env, cwd=tmp_path)
     assert again.returncode == 0, again.stderr[-2000:]
     assert "kept from the record" in again.stderr
     rows = list(csv.DictReader(gb.open()))
-    assert [r["file"] for r in rows] == files
-    assert [r["score"] for r in rows] == [str(FULL), "0", str(FULL)]
-    assert len(rec.read_text().splitlines()) == 3
+    assert [(r["file"], r["score"]) for r in rows] == [(files[0], str(full)), (files[1], "0")]
+    assert len(rec.read_text().splitlines()) == 2
 
 
 # --- where the sandbox cannot be made ------------------------------------------------------------

@@ -251,10 +251,10 @@ REFERENCE_ANSWERS = {
 
 @pytest.mark.parametrize("task_id", sorted(REFERENCE_ANSWERS))
 def test_the_checker_accepts_the_reference_and_rejects_a_near_miss(task_id):
-    core.check(task_id, REFERENCE_ANSWERS[task_id])
-    assert core.results()[task_id].passed, core.results()[task_id].message
-    core.check(task_id, _perturbed(REFERENCE_ANSWERS[task_id]))
-    assert not core.results()[task_id].passed
+    checker = core.lookup(task_id).checker      # called directly: the task's rule forbids the reference itself
+    checker(REFERENCE_ANSWERS[task_id])
+    with pytest.raises(core.Mismatch):
+        checker(_perturbed(REFERENCE_ANSWERS[task_id]))
 
 
 def test_reachable_rejects_the_disc_without_its_hole():
