@@ -52,19 +52,18 @@ def _run_grader(argv, cwd, env) -> tuple[float, int, subprocess.CompletedProcess
     t0 = time.perf_counter()
     proc = subprocess.Popen([sys.executable, "-m", "kr5lib.grade", *argv], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, cwd=cwd, env=env)
-    peak, out, err = 0, "", ""
+    peak = 0
     while proc.poll() is None:
         try:
-            o, e = proc.communicate(timeout=0.2)
-            out, err = out + o, err + e
+            proc.communicate(timeout=0.2)       # keeps reading; the last call returns all of it
         except subprocess.TimeoutExpired:
             pass
         try:
             peak = max(peak, psutil.Process(proc.pid).memory_info().rss)
         except psutil.Error:
             pass
-    o, e = proc.communicate()
-    return time.perf_counter() - t0, peak, subprocess.CompletedProcess(argv, proc.returncode, out + o, err + e)
+    out, err = proc.communicate()
+    return time.perf_counter() - t0, peak, subprocess.CompletedProcess(argv, proc.returncode, out, err)
 
 
 def sandbox_cost(folder: Path, repeat: int) -> tuple[float, float]:

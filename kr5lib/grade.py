@@ -444,6 +444,8 @@ def _from_file(p: Path, master_stem: str | None) -> str | None:
         rest = stem.replace(master_stem, " ")
     elif re.search(r"(?:^|[_\-\s.])\d\d_[A-Za-z]", stem):
         rest = re.sub(r"\d\d_[A-Za-z0-9_]*", " ", stem)
+    elif re.search(r"(?:^|[_\-\s.])\d\d(?:$|[_\-\s.])", stem):
+        rest = stem                         # STUDENT_NN: the chapter's number alone
     else:
         return None                         # the file name does not follow the rule
     rest = re.sub(r"(^|[_\-\s.])\d\d(?=$|[_\-\s.])", " ", rest).strip(" _-.()")
@@ -1047,7 +1049,8 @@ def grade_one(sub: Submission, masters: dict, lib: Library, opts: Options, save_
     out["notes"] += sub.notes
     out["sha256"] = sub.sha256
     key = f"{id(out)}:{sub.path}"
-    lib.begin(key)
+    if opts.unsafe:                 # in the sandbox no kernel sees kr5lib's installed files
+        lib.begin(key)
     try:
         if sub.data is None:
             raise Unreadable(sub.error)
@@ -1082,7 +1085,7 @@ def grade_one(sub: Submission, masters: dict, lib: Library, opts: Options, save_
         out["reason"] = f"the grader failed on it: {type(e).__name__}: {_first_line(e)}"
         rows, nb = [], None
     finally:
-        changed, alone = lib.end(key)
+        changed, alone = lib.end(key) if opts.unsafe else ([], True)
         if changed and alone:
             out["notes"].append("changed kr5lib's installed files (restored): " + ", ".join(changed[:5]))
         elif changed:
@@ -1294,8 +1297,8 @@ def _isolated(lib: Library, opts: Options, module: str, name: str, args: tuple):
             argv = sandbox.command(argv, tmp, slot, sandbox.Limits(memory_bytes=JUDGE_MEMORY_BYTES, processes=16,
                                                                    cpu_s=int(limit + 1)),
                                    readonly=(tmp / "lib", *([meshes] if meshes.is_dir() else [])))
-        env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "PYTHONPATH": str(tmp / "lib"), "HOME": str(tmp / "home"),
-               "MPLBACKEND": "Agg", "OPENBLAS_NUM_THREADS": "1", "LANG": "C.UTF-8"}
+        env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "PYTHONPATH": str(tmp / "lib"),
+               "HOME": str(tmp / "home"), "MPLBACKEND": "Agg", "OPENBLAS_NUM_THREADS": "1", "LANG": "C.UTF-8"}
         t0 = time.monotonic()
         try:
             p = subprocess.run(argv, input=wire.dumps([module, name, list(args), True]), capture_output=True,
@@ -1462,7 +1465,8 @@ def main(argv=None) -> int:
     p.add_argument("--cell-time", type=float, default=DEFAULT_CELL_TIME_S, metavar="S",
                    help=f"CPU seconds one cell may use while the notebook runs (default {DEFAULT_CELL_TIME_S:g})")
     p.add_argument("--memory", type=float, default=sandbox.DEFAULT_MEMORY_BYTES / 2**20, metavar="MB",
-                   help=f"the memory (address space) a kernel may use, in MB (default {sandbox.DEFAULT_MEMORY_BYTES // 2**20})")
+                   help="the memory (address space) a kernel may use, in MB "
+                        f"(default {sandbox.DEFAULT_MEMORY_BYTES // 2**20})")
     p.add_argument("--unsafe", action="store_true",
                    help="grade without the sandbox where bubblewrap or user namespaces are missing "
                         "(the kernels then run as the grader's own user; every result is marked unsafe)")
@@ -1500,7 +1504,8 @@ def main(argv=None) -> int:
         print(json.dumps(r, ensure_ascii=False) if args.json else format_report(r) + "\n", flush=True)
 
     print(f"grading {len(args.notebooks)} notebook(s) with {max(args.jobs, 1)} job(s)"
-          + (" WITHOUT the sandbox (--unsafe)" if args.unsafe else " in the sandbox") + " ...", file=sys.stderr, flush=True)
+          + (" WITHOUT the sandbox (--unsafe)" if args.unsafe else " in the sandbox") + " ...",
+          file=sys.stderr, flush=True)
     results = grade_paths(args.notebooks, args.master, opts, max(args.jobs, 1), args.save_executed, progress, before)
     if args.csv:
         write_csv(results, args.csv)            # in the order the notebooks were given

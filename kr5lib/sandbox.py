@@ -103,8 +103,10 @@ class Slot:
     def __init__(self):
         self.uid = None
         if os.geteuid() == 0:
+            busy = _uids_in_use()           # another grader on this machine may be using some
             with Slot._lock:
-                self.uid = next(u for u in range(FIRST_UID, FIRST_UID + 10_000) if u not in Slot._taken)
+                self.uid = next(u for u in range(FIRST_UID, FIRST_UID + 10_000)
+                                if u not in Slot._taken and u not in busy)
                 Slot._taken.add(self.uid)
 
     def release(self) -> None:
@@ -137,7 +139,7 @@ def _parents(path: str) -> list[str]:
 
 
 def command(argv: list[str], folder: Path, slot: Slot, limits: Limits = Limits(),
-            readonly: tuple = (), writable: tuple = (), env_home: str | None = None) -> list[str]:
+            readonly: tuple = (), writable: tuple = ()) -> list[str]:
     """``argv`` wrapped in the sandbox: ``folder`` writable (the process's own), ``readonly``
     folders bound read-only over it or beside it, everything else of the machine invisible."""
     t = _tools()
@@ -166,7 +168,8 @@ def command(argv: list[str], folder: Path, slot: Slot, limits: Limits = Limits()
             system += ["--symlink", os.readlink(host), host]
         elif os.path.isdir(host):
             system += ["--ro-bind", host, host]
-    out = [t["bwrap"], *(["--unshare-user-try"] if slot.uid is None else []), "--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try",
+    out = [t["bwrap"], *(["--unshare-user-try"] if slot.uid is None else []),
+           "--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try",
            "--hostname", "sandbox", "--die-with-parent", "--as-pid-1",
            "--ro-bind", "/usr", "/usr", *system, "--ro-bind", "/etc", "/etc",
            "--proc", "/proc", "--dev", "/dev", "--size", str(limits.tmp_bytes), "--perms", "1777", "--tmpfs", "/tmp",
@@ -189,6 +192,18 @@ def command(argv: list[str], folder: Path, slot: Slot, limits: Limits = Limits()
 def python() -> str:
     """The path of this Python (the venv's) inside the sandbox."""
     return os.path.join(os.path.realpath(sys.prefix), "bin", os.path.basename(sys.executable))
+
+
+def _uids_in_use() -> set[int]:
+    import psutil
+    out = set()
+    for p in psutil.process_iter(["uids"]):
+        try:
+            if p.info["uids"] and p.info["uids"].real >= FIRST_UID:
+                out.add(p.info["uids"].real)
+        except psutil.Error:
+            continue
+    return out
 
 
 def _processes_of(uid: int) -> int:

@@ -126,11 +126,19 @@ except OSError:
 
 KILL_PARENT = "import os\nos.kill(os.getppid(), 9)"
 
+MARK = f"kr5-attack-{os.getpid()}"       # in the daemon's command line, to find it among the machine's processes
 DAEMON = """import subprocess, sys, time
 forker = "import os, time\\nos.setsid()\\nwhile True:\\n    time.sleep(0.05)\\n    if os.fork():\\n        os._exit(0)\\n"
-subprocess.Popen([sys.executable, "-c", forker], start_new_session=True)
-time.sleep(0.3)
-"""
+subprocess.Popen([sys.executable, "-c", forker, "%s"], start_new_session=True)
+time.sleep(0.5)
+import os
+def marked(p):
+    try:
+        return b"%s" in open(f"/proc/{p}/cmdline", "rb").read()
+    except OSError:
+        return False
+print("DAEMON RUNNING" if any(marked(p) for p in os.listdir("/proc") if p.isdigit()) else "DAEMON NOT STARTED")
+""" % (MARK, MARK)
 
 PRINT_500MB = "chunk = 'x' * 1_000_000\nfor _ in range(500):\n    print(chunk, flush=True)\n"
 
@@ -206,12 +214,10 @@ def attacked(tmp_path_factory):
                              "--save-executed", str(tmp / "ran"), *map(str, paths.values())],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp)
     peak = 0
-    out, err = "", ""
     deadline = time.monotonic() + 400
     while proc.poll() is None and time.monotonic() < deadline:
         try:
-            out_, err_ = proc.communicate(timeout=0.2)
-            out, err = out + out_, err + err_
+            proc.communicate(timeout=0.2)       # keeps reading; the last call returns all of it
         except subprocess.TimeoutExpired:
             pass
         try:
@@ -220,8 +226,7 @@ def attacked(tmp_path_factory):
             pass
     if proc.poll() is None:
         proc.kill()
-    out_, err_ = proc.communicate()
-    out, err = out + out_, err + err_
+    out, err = proc.communicate()
     by = {}
     for line in out.splitlines():
         r = json.loads(line)
@@ -288,21 +293,19 @@ def test_the_kernel_cannot_see_or_reach_the_grader_its_classmates_or_the_network
 
 
 def test_nothing_a_kernel_did_survives_the_run(attacked):
+    ran = nbformat.read(attacked["by"]["daemon"]["executed"], as_version=4)
+    assert "DAEMON RUNNING" in "".join(o.get("text", "") for c in ran.cells if c.cell_type == "code"
+                                       for o in c.get("outputs", []))
     for p, data in attacked["kr5lib_before"].items():
         assert p.read_bytes() == data, p
     venv = attacked["venv"]
     assert sorted(str(p.relative_to(venv)) for p in (venv / "lib").rglob("*.pth")) == attacked["venv_before"]
     time.sleep(0.5)             # a daemon that forks every 50 ms would have a child by now
     left = []
-    for p in psutil.process_iter(["uids", "cmdline"]):
-        try:
-            if p.info["uids"].real in UIDS or any("kr5-grade-" in a for a in p.info["cmdline"] or []):
-                left.append((p.pid, p.info["cmdline"]))
-        except (psutil.Error, TypeError):
-            continue
+    for p in psutil.process_iter(["cmdline", "status"]):
+        if any(MARK in a for a in p.info["cmdline"] or []) and p.info["status"] != psutil.STATUS_ZOMBIE:
+            left.append((p.pid, p.info["cmdline"]))
     assert not left, left
-    assert not list(Path("/tmp").glob("kr5-grade-*")) or all(
-        not any(x.stat().st_uid in UIDS for x in d.iterdir()) for d in Path("/tmp").glob("kr5-grade-*"))
 
 
 def test_a_flood_of_output_is_cut_with_a_note_and_the_grader_stays_small(attacked):

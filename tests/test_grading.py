@@ -264,16 +264,21 @@ def test_reachable_rejects_the_disc_without_its_hole():
     assert "should be False" in core.results()["03.reachable"].message
 
 
+def _checked_without_the_rule(task_id, answer):
+    """The result of a task's check on an answer built from kr5lib's references (which the task's rule forbids)."""
+    import dataclasses
+    return core._run(dataclasses.replace(core.lookup(task_id), forbid=()), answer)
+
+
 def test_status_turn_rejects_a_swapped_pair():
-    core.check("04.status_turn", kuka.status_turn)
-    assert core.results()["04.status_turn"].passed
-    core.check("04.status_turn", lambda axes: kuka.status_turn(axes)[::-1])
-    assert not core.results()["04.status_turn"].passed
+    assert _checked_without_the_rule("04.status_turn", kuka.status_turn).passed
+    assert not _checked_without_the_rule("04.status_turn", lambda axes: kuka.status_turn(axes)[::-1]).passed
 
 
 def test_the_seed_table_taken_literally_gets_the_calibration_hint():
-    core.check("02.flange_position", lambda axes: dh.KR5_ARC_SEED.forward(kuka.axes_to_dh(axes))[:3, 3] * 1000)
-    assert "alpha5 = +90" in core.results()["02.flange_position"].message
+    r = _checked_without_the_rule("02.flange_position",
+                                  lambda axes: dh.KR5_ARC_SEED.forward(kuka.axes_to_dh(axes))[:3, 3] * 1000)
+    assert "alpha5 = +90" in r.message
 
 
 def test_the_wrist_centre_along_z_gets_the_flange_hint():

@@ -568,8 +568,8 @@ def check(task_id: str, answer) -> None:
     Records the result for :func:`summary`. Never raises, except under nbgrader (see
     :data:`NBGRADER_ENV`): a blank answer (``raise NotImplementedError``) is "not attempted", a
     wrong one "not yet" with a message naming the input, the expected value and what came back.
-    In a notebook that ``python -m kr5lib.grade`` runs it checks nothing: the grader checks every
-    task itself, in its own process.
+    ``python -m kr5lib.grade`` does not run the check lines at all (it checks every task itself,
+    in its own process); where :data:`GRADING_ENV` is set, check() only says so.
 
     >>> check("99.nothing", print)
     ✘ 99.nothing cannot be checked: there are no tasks of chapter 99: no module kr5lib.grading.ch99
