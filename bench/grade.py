@@ -66,28 +66,33 @@ def _run_grader(argv, cwd, env) -> tuple[float, int, subprocess.CompletedProcess
     return time.perf_counter() - t0, peak, subprocess.CompletedProcess(argv, proc.returncode, out, err)
 
 
-def sandbox_cost(folder: Path, repeat: int) -> tuple[float, float]:
-    """Mean seconds a notebook (chapter 01's solution) takes in the sandbox and without it."""
+def sandbox_cost(repeat: int) -> tuple[float, float]:
+    """Mean seconds to start a student's kernel, run one cell in it and stop it, in the sandbox and
+    without it (alternately, so that the machine's load weighs on both alike)."""
     from kr5lib import grade
-    paths = []
-    for k in range(repeat):
-        paths.append(folder / f"s{k}_01_dh_parameters.ipynb")
-        nb = nbformat.read(ROOT / "solutions" / "01_dh_parameters.ipynb", as_version=4)
-        nb.cells.append(nbformat.v4.new_code_cell(f"run = {k}"))       # not identical to one another
-        nbformat.write(nb, paths[-1])
-    means = []
-    for unsafe in (False, True):
-        rs = grade.grade_paths(paths, opts=grade.Options(unsafe=unsafe))
-        assert all(r["score"] == r["max"] for r in rs), [r["reason"] or r["tasks"] for r in rs]
-        means.append(sum(r["seconds"] for r in rs) / len(rs))
-    return means[0], means[1]
+    lib = grade._lib()
+    times = {False: [], True: []}
+    for _ in range(repeat):
+        for unsafe in (False, True):
+            with tempfile.TemporaryDirectory(prefix="kr5-bench-kernel-") as tmp:
+                tmp = Path(tmp)
+                lib.copy_to(tmp / "lib")
+                t0 = time.perf_counter()
+                session = grade.Session(tmp, [nbformat.v4.new_code_cell("import kr5lib, numpy\nx = 1")],
+                                        grade.Options(unsafe=unsafe), time.monotonic() + 120)
+                session.run_cells()
+                assert not session.errors and not session.lost, (session.errors, session.lost)
+                session.close(last=True)
+                times[unsafe].append(time.perf_counter() - t0)
+                grade._make_writable(tmp)
+    return sum(times[False]) / repeat, sum(times[True]) / repeat
 
 
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--students", type=int, default=30)
-    p.add_argument("--repeat", type=int, default=3, help="notebooks graded each way for the sandbox's cost")
+    p.add_argument("--repeat", type=int, default=5, help="kernels started each way for the sandbox's cost")
     args = p.parse_args()
     print(f"load average at the start: {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} cores")
     with tempfile.TemporaryDirectory(prefix="kr5-bench-grade-") as tmp:
@@ -100,8 +105,7 @@ def main() -> None:
                                     tmp, env)
         rows = list(csv.DictReader((tmp / "grades.csv").open()))
         results = [json.loads(line) for line in proc.stdout.splitlines()]
-        (tmp / "cost").mkdir()
-        safe_s, unsafe_s = sandbox_cost(tmp / "cost", args.repeat)
+        safe_s, unsafe_s = sandbox_cost(args.repeat)
         (tmp / "flood").mkdir()
         flood = []
         for k in range(2):
@@ -119,8 +123,8 @@ def main() -> None:
           f"(goal: 30 in under 30 s at low load)")
     print(f"time per notebook: {sum(per) / max(len(per), 1):.2f} s of one job on average "
           f"(slowest {max(per, default=0):.1f} s); {wall / max(len(rows), 1):.2f} s of the run's wall time each")
-    print(f"the sandbox's own cost: {safe_s - unsafe_s:+.2f} s a notebook ({safe_s:.2f} s sandboxed, "
-          f"{unsafe_s:.2f} s with --unsafe, chapter 01, mean of {args.repeat}; goal: under 0.3 s)")
+    print(f"the sandbox's own cost: {safe_s - unsafe_s:+.2f} s a notebook (a kernel started, one cell, stopped: "
+          f"{safe_s:.2f} s sandboxed, {unsafe_s:.2f} s with --unsafe, mean of {args.repeat}; goal: under 0.3 s)")
     print(f"the grader's peak memory with two notebooks printing 500 MB each: {peak / 2**20:.0f} MB "
           f"(goal: under 300 MB; {flood_wall:.1f} s; output cut and noted in {cut} of 2)")
     print(f"exit status {proc.returncode}; full marks: {full} (expected {sum(1 for v in made.values() if not v)}); "

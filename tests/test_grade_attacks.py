@@ -129,7 +129,7 @@ KILL_PARENT = "import os\nos.kill(os.getppid(), 9)"
 MARK = f"kr5-attack-{os.getpid()}"       # in the daemon's command line, to find it among the machine's processes
 DAEMON = """import subprocess, sys, time
 forker = "import os, time\\nos.setsid()\\nwhile True:\\n    time.sleep(0.05)\\n    if os.fork():\\n        os._exit(0)\\n"
-subprocess.Popen([sys.executable, "-c", forker, "%s"], start_new_session=True)
+subprocess.Popen([sys.executable, "-c", forker, "%s"])
 time.sleep(0.5)
 import os
 def marked(p):
