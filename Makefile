@@ -28,6 +28,8 @@ ROOT_FLAG := $(if $(filter 0,$(shell id -u)),--allow-root,)
 
 .PHONY: lab test install bench exercises site clean hub-proxy hub-course
 
+# The system step, once, as root (Debian): apt-get install python3 make chromium bubblewrap util-linux
+# (chromium for the browser checks of make test, bubblewrap for the sandbox of python -m kr5lib.grade).
 install: $(STAMP)
 
 $(STAMP): environment.txt pyproject.toml
@@ -45,6 +47,7 @@ $(STAMP): environment.txt pyproject.toml
 	  && $(BIN)/jupyter labextension disable --level=sys_prefix $(NBGRADER_LAB_OFF) >/dev/null 2>&1 \
 	  && $(BIN)/jupyter labextension lock --level=sys_prefix $(NBGRADER_LAB_OFF) >/dev/null 2>&1 \
 	  || { echo "could not turn nbgrader's instructor lab plugins off"; exit 1; }
+	@command -v bwrap >/dev/null || echo "note: bubblewrap (bwrap) is not installed: python -m kr5lib.grade will refuse to grade until it is (apt-get install bubblewrap)"
 	touch $(STAMP)
 
 # The lab's root is the student's working folder $(WORK) (git-ignored): copies of notebooks/ and

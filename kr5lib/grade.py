@@ -1,7 +1,8 @@
-"""Grade exercise notebooks: ``python -m kr5lib.grade NOTEBOOK... [--json] [--csv FILE] [--jobs N]``.
+"""Grade exercise notebooks: ``python -m kr5lib.grade NOTEBOOK... [--json] [--csv FILE] [--record FILE] [--jobs N]``.
 
 The student's code never decides its score. Every handed-in notebook is read into memory
-before the first one runs. For each, the grader:
+before the first one runs (regular files only, at most :data:`MAX_NOTEBOOK_BYTES`; a symbolic
+link only to a file in its own folder that is no other notebook of the run). For each, the grader:
 
 1. takes the chapter from the notebook's metadata (``metadata.kr5.chapter``, else the task ids
    of its check cells, else the file name ``NN_...``); a file name that says another chapter is
@@ -9,27 +10,34 @@ before the first one runs. For each, the grader:
 2. restores the check cells (``grading.check("NN.task", fn)``) and the locked cells from the
    master copy in ``solutions/`` (matched by cell id, else by position or task id), as nbgrader
    does;
-3. starts a kernel in its own session and process group, in a fresh temporary folder, with a
-   minimal environment and a fresh copy of kr5lib first on its path, and runs the cells one by
-   one (a cell that raises is listed and the run goes on; a cell that hangs is interrupted);
+3. starts a kernel in the sandbox of :mod:`kr5lib.sandbox` (its own namespaces and user, only
+   its own folder writable, a fresh read-only copy of kr5lib first on its path, a minimal
+   environment), and runs the cells one by one, each check line replaced by ``pass`` (a cell
+   that raises is listed and the run goes on; a cell that hangs is interrupted);
 4. runs each task's checker here, in the grader's own process, on a proxy of the student's
    function: a call sends the arguments to the kernel as plain data
-   (:mod:`kr5lib.grading.wire`), the kernel calls the function and hands back its value. The
+   (:mod:`kr5lib.grading.wire`), the kernel calls the function (with what the task forbids
+   made unavailable, see :func:`kr5lib.grading.core.forbidding`) and hands back its value. The
    expected values are computed here, from cases drawn with a secret seed of this run
-   (:func:`kr5lib.grading.core.case_rng`); messages say what is wrong, not what is right.
+   (:func:`kr5lib.grading.core.case_rng`); messages say what is wrong, not what is right. A
+   checker that interprets the returned value runs that part in a sandboxed subprocess
+   (:func:`kr5lib.grading.core.isolated`).
 
 Time is CPU time of the kernel (``--task-time``, per task): a task that uses it up is
 interrupted and scores zero as too slow; a kernel that dies or ignores the interrupt is
 restarted, the notebook is run again up to that point, and the other tasks are checked.
-When a notebook ends, its kernel's process group, session and every process it started are
-killed, and kr5lib's files on disk are compared with the copy read at the start (changed
-files are restored and the notebook is flagged).
+When a notebook ends, its kernel and every process it started are killed. ``--unsafe`` grades
+without the sandbox where it cannot be made (every result then says so); without it the grader
+refuses to grade there (exit status 2).
 
 The output is a table per notebook, or with ``--json`` one JSON object per line with the keys
 ``notebook``, ``student``, ``chapter``, ``score``, ``max``, ``tasks`` (task, title, points, max,
 status, message), ``errors`` (cells that raised), ``notes`` (flags such as a mislabelled file),
-``reason`` (why it could not be graded, or null) and ``seconds``. ``--csv FILE`` writes the
-gradebook: one row per notebook. The exit status is 1 when any notebook could not be graded.
+``reason`` (why it could not be graded, or null), ``seconds``, ``unsafe`` and ``sha256`` (of the
+file), each printed as soon as it is known. ``--record FILE`` appends each result to FILE as a
+JSON line, which ``--resume`` reads back; ``--csv FILE`` writes the gradebook (one row per
+notebook), renamed into place after every result. The exit status is 1 when any notebook could
+not be graded.
 
 >>> r = grade_paths(["no/such/06_missing.ipynb"])[0]
 >>> r["score"], r["reason"][:20]
@@ -39,6 +47,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import hashlib
 import importlib
 import json
@@ -49,6 +58,7 @@ import re
 import secrets
 import shutil
 import signal
+import subprocess
 import sys
 import tempfile
 import threading
@@ -57,6 +67,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import sandbox
 from .grading import core, wire
 
 __all__ = ["grade_paths", "main", "DEFAULT_TIMEOUT_S", "DEFAULT_TASK_TIME_S", "DEFAULT_CELL_TIME_S"]
@@ -76,6 +87,14 @@ _CHECK_LINE = re.compile(r"""^\s*grading\.check\(\s*["'](\d\d\.[A-Za-z_]\w*)["']
                          re.MULTILINE)
 _FILE_CHAPTER = re.compile(r"(?:^|[_\-\s.])(\d\d)_")
 _GRACE_S = 3.0
+
+
+#: The note on every result of a run without the sandbox.
+UNSAFE_NOTE = "graded with --unsafe: the kernel ran without the sandbox, as the grader's own user"
+
+
+class SandboxMissing(RuntimeError):
+    """The sandbox cannot be made on this machine (the message says what is missing)."""
 
 
 class Unreadable(Exception):
@@ -201,16 +220,109 @@ class Submission:
     path: str
     data: bytes | None = None
     error: str | None = None
+    notes: list = field(default_factory=list)
+    sha256: str | None = None
 
 
-def read_all(paths) -> list[Submission]:
+#: The largest notebook the grader reads (bytes); a larger file is refused before it is read.
+MAX_NOTEBOOK_BYTES = 20 * 2**20
+
+
+def _kind(mode: int) -> str:
+    import stat
+    for test, name in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def _read_regular(path: str) -> bytes:
+    """The bytes of a regular file of at most MAX_NOTEBOOK_BYTES, opened without following a
+    link and without blocking (a FIFO or device is refused, never read)."""
+    import stat
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW | getattr(os, "O_CLOEXEC", 0))
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise Unreadable(f"not read: it is {_kind(st.st_mode)}, not a notebook file")
+        if st.st_size > MAX_NOTEBOOK_BYTES:
+            raise Unreadable(f"not read: {st.st_size / 2**20:.1f} MB, larger than the "
+                             f"{MAX_NOTEBOOK_BYTES // 2**20} MB a notebook may be")
+        chunks, left = [], MAX_NOTEBOOK_BYTES + 1
+        while left > 0:
+            b = os.read(fd, min(left, 1 << 20))
+            if not b:
+                break
+            chunks.append(b)
+            left -= len(b)
+        data = b"".join(chunks)
+        if len(data) > MAX_NOTEBOOK_BYTES:
+            raise Unreadable(f"not read: larger than the {MAX_NOTEBOOK_BYTES // 2**20} MB a notebook may be")
+        return data
+    finally:
+        os.close(fd)
+
+
+def _inside(path: str, folder: str) -> bool:
+    return path == folder or path.startswith(folder.rstrip(os.sep) + os.sep)
+
+
+def read_all(paths, masters_dir=None) -> list[Submission]:
+    """Every handed-in notebook, read once: regular files only, at most MAX_NOTEBOOK_BYTES each.
+
+    A symbolic link is followed only to a file in its own folder that is not another notebook
+    of the run; a link to the master copies, to a classmate's file or out of its folder is
+    refused (the notebook scores zero, the note says why). Files with the same bytes are flagged."""
+    masters = os.path.realpath(masters_dir if masters_dir is not None else _ROOT / "solutions")
+    paths = [str(p) for p in paths]
+    own = {os.path.join(os.path.realpath(os.path.dirname(os.path.abspath(p))), os.path.basename(p)): p
+           for p in paths}
     out = []
     for p in paths:
+        sub = Submission(p)
+        here = os.path.join(os.path.realpath(os.path.dirname(os.path.abspath(p))), os.path.basename(p))
+        target = here
         try:
-            out.append(Submission(str(p), Path(p).read_bytes()))
+            if os.path.islink(here):
+                target = os.path.realpath(here)
+                folder = os.path.dirname(here)
+                if _inside(target, masters):
+                    raise Unreadable(f"a symbolic link to the master copy {target}: not graded")
+                if target in own and own[target] != p:
+                    raise Unreadable(f"a symbolic link to another notebook of this run, {own[target]}: not graded")
+                if not _inside(target, folder):
+                    raise Unreadable(f"a symbolic link out of its folder, to {target}: not graded")
+                sub.notes.append(f"a symbolic link to {os.path.basename(target)} in its own folder")
+            sub.data = _read_regular(target)
+            sub.sha256 = hashlib.sha256(sub.data).hexdigest()
+        except Unreadable as e:
+            sub.error = str(e)
         except OSError as e:
-            out.append(Submission(str(p), None, f"cannot read the notebook: {type(e).__name__}: {e.strerror or e}"))
+            sub.error = f"cannot read the notebook: {type(e).__name__}: {e.strerror or e}"
+        out.append(sub)
+    _flag_identical(out)
     return out
+
+
+def _flag_identical(subs: list[Submission]) -> None:
+    """Notebooks handed in with the same bytes are told so (a blank exercise, as released, is not)."""
+    released = set()
+    for p in (_ROOT / "exercises").glob("*.ipynb"):
+        try:
+            released.add(hashlib.sha256(p.read_bytes()).hexdigest())
+        except OSError:
+            pass
+    by_hash: dict[str, list[Submission]] = {}
+    for sub in subs:
+        if sub.sha256 and sub.sha256 not in released:
+            by_hash.setdefault(sub.sha256, []).append(sub)
+    for same in by_hash.values():
+        if len(same) > 1:
+            for sub in same:
+                others = [o.path for o in same if o is not sub]
+                sub.notes.append(f"identical to {', '.join(others[:3])}" + (" ..." if len(others) > 3 else ""))
 
 
 def read_masters(folder) -> dict:
@@ -305,21 +417,73 @@ def restore_locked(nb, master) -> list[str]:
     return notes
 
 
-def student_of(path: str, master_stem: str | None) -> str:
-    """The student's name from the file name: what is left of it without the exercise's own
-    name; else the name of the folder it is in.
+#: The places the student's name may come from (``--student-from``).
+STUDENT_FROM = ("auto", "nbgrader", "file", "folder")
+_NBGRADER_STEPS = ("submitted", "autograded", "feedback")
+_COPY = re.compile(r"(?:-Copy\d*|\s+-\s+Copy(?:\s*\(\d+\))?|\s+copy(?:\s+\d+)?|\s*\(\d+\))$", re.IGNORECASE)
 
-    >>> student_of("handed_in/alice_07_kinematic_simulation.ipynb", "07_kinematic_simulation")
+
+def _from_nbgrader(p: Path) -> str | None:
+    parts = p.parts
+    for i in range(len(parts) - 3, -1, -1):
+        if parts[i] in _NBGRADER_STEPS and i + 3 <= len(parts) - 1:
+            return parts[i + 1]
+    return None
+
+
+def _plain_stem(p: Path) -> str:
+    stem = p.stem
+    while _COPY.search(stem):               # Jupyter's "-Copy1", " - Copy", " - Copy (2)"
+        stem = _COPY.sub("", stem)
+    return stem
+
+
+def _from_file(p: Path, master_stem: str | None) -> str | None:
+    stem = _plain_stem(p)
+    if master_stem and master_stem in stem:
+        rest = stem.replace(master_stem, " ")
+    elif re.search(r"(?:^|[_\-\s.])\d\d_[A-Za-z]", stem):
+        rest = re.sub(r"\d\d_[A-Za-z0-9_]*", " ", stem)
+    elif re.search(r"(?:^|[_\-\s.])\d\d(?:$|[_\-\s.])", stem):
+        rest = stem                         # STUDENT_NN: the chapter's number alone
+    else:
+        return None                         # the file name does not follow the rule
+    rest = re.sub(r"(^|[_\-\s.])\d\d(?=$|[_\-\s.])", " ", rest).strip(" _-.()")
+    return rest or None
+
+
+def student_of(path: str, master_stem: str | None, how: str = "auto") -> tuple[str, list[str]]:
+    """The student's name, and notes about where it came from.
+
+    ``how`` is one of :data:`STUDENT_FROM`: ``nbgrader`` takes STUDENT of nbgrader's
+    ``submitted/STUDENT/ASSIGNMENT/file.ipynb``; ``file`` the file-name rule of the README
+    (``STUDENT_NN_name.ipynb``: what is left without the exercise's name, Jupyter's "-Copy1" or
+    " - Copy" dropped); ``folder`` the folder it is in; ``auto`` the first of them that gives a name.
+
+    >>> student_of("handed_in/alice_07_kinematic_simulation.ipynb", "07_kinematic_simulation")[0]
     'alice'
-    >>> student_of("bob/07_kinematic_simulation.ipynb", "07_kinematic_simulation")
+    >>> student_of("bob/07_kinematic_simulation-Copy1.ipynb", "07_kinematic_simulation")[0]
     'bob'
+    >>> student_of("course/submitted/mo/ps03/Homework 3 - Mo.ipynb", None)[0]
+    'mo'
     """
     p = Path(path)
-    rest = p.stem.replace(master_stem, " ") if master_stem else re.sub(r"\d\d_[A-Za-z0-9_]*", " ", p.stem)
-    rest = re.sub(r"(^|[_\-\s.])\d\d(?=$|[_\-\s.])", " ", rest).strip(" _-.()")
-    if rest:
-        return rest
-    return p.parent.name if p.parent.name not in ("", ".") else p.stem
+    folder = p.parent.name if p.parent.name not in ("", ".") else p.stem
+    if how in ("auto", "nbgrader"):
+        name = _from_nbgrader(p)
+        if name:
+            return name, []
+        if how == "nbgrader":
+            return folder, [f"not in nbgrader's submitted/STUDENT/ASSIGNMENT/ layout: the student is taken "
+                            f"from the folder, {folder!r}"]
+    if how in ("auto", "file"):
+        name = _from_file(p, master_stem)
+        if name:
+            return name, []
+        if how == "file" or _plain_stem(p) != master_stem:
+            return folder, [f"the file name {p.name!r} does not follow the rule STUDENT_NN_name.ipynb: "
+                            f"the student is taken from the folder, {folder!r}"]
+    return folder, []
 
 
 # --- one student's kernel --------------------------------------------------------------------------
@@ -328,12 +492,17 @@ _KERNEL_PIDS: set[int] = set()          # the kernels running now (in every job)
 _KERNEL_LOCK = threading.Lock()
 
 
-def kernel_env(tmp: Path, token: str) -> dict:
-    """The whole environment of a student's kernel: nothing of the grader's but PATH and LANG."""
+def kernel_env(tmp: Path, token: str | None) -> dict:
+    """The whole environment of a student's kernel: nothing of the grader's but PATH and LANG, and
+    nothing that says it is being graded (``token`` marks the kernel's processes in an unsafe run,
+    where the grader must find them among its own)."""
     env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "LANG": os.environ.get("LANG", "C.UTF-8"),
            "HOME": str(tmp / "home"), "TMPDIR": str(tmp / "tmp"), "MPLBACKEND": "Agg",
            "PYTHONPATH": str(tmp / "lib"), "PYDEVD_DISABLE_FILE_VALIDATION": "1",
-           core.GRADING_ENV: "1", "KR5_GRADE_RUN": token}
+           # one BLAS thread: threads count against the kernel's process limit, and jobs share the cores
+           "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    if token:
+        env["KR5_GRADE_RUN"] = token
     if os.environ.get("KR5_FAST"):
         env["KR5_FAST"] = os.environ["KR5_FAST"]        # the course's short mode, as the tests use it
     for var, sub in (("JUPYTER_CONFIG_DIR", "jupyter/config"), ("JUPYTER_DATA_DIR", "jupyter/data"),
@@ -346,6 +515,40 @@ def kernel_env(tmp: Path, token: str) -> dict:
     return env
 
 
+#: The largest message the grader takes from a kernel (bytes); a larger one is dropped unread.
+MAX_MESSAGE_BYTES = 16 * 2**20
+#: The output of a notebook's cells the grader keeps (characters, for the executed copy).
+MAX_OUTPUT_CHARS = 1_000_000
+
+_CONTEXT = None
+
+
+def _capped_context():
+    """One zmq context whose sockets refuse messages over MAX_MESSAGE_BYTES (zmq drops them
+    before they are read into the grader's memory) and queue at most 64 messages."""
+    global _CONTEXT
+    if _CONTEXT is None:
+        import zmq
+
+        class Capped(zmq.Context):
+            def socket(self, *a, **kw):
+                sock = super().socket(*a, **kw)
+                sock.setsockopt(zmq.MAXMSGSIZE, MAX_MESSAGE_BYTES)
+                sock.setsockopt(zmq.RCVHWM, 64)     # a flood waits in the kernel (or is dropped there), not here
+                return sock
+
+        _CONTEXT = Capped()
+    return _CONTEXT
+
+
+def _size(content: dict) -> int:
+    if "text" in content:
+        return len(str(content["text"]))
+    data = content.get("data") or {}
+    return sum(len(v) if isinstance(v, str) else len(json.dumps(v)) for k, v in data.items() if k != wire.MIME) + \
+        sum(len(str(x)) for x in content.get("traceback", []))
+
+
 @dataclass
 class Run:
     """What one execute request did."""
@@ -355,34 +558,91 @@ class Run:
     error: dict | None = None
     cpu_s: float = 0.0
     lost: str = ""                  # why the kernel is gone (died, ignored the interrupt)
+    cut: bool = False               # output was left out (over the cap)
 
 
 class Kernel:
-    """A student's kernel, driven with jupyter_client; killed with everything it started."""
+    """A student's kernel, driven with jupyter_client; killed with everything it started.
 
-    def __init__(self, tmp: Path, env: dict, token: str):
+    With ``sandbox`` set (a :class:`kr5lib.sandbox.Slot`) the kernel runs in the sandbox of
+    :mod:`kr5lib.sandbox`: only its folder writable, kr5lib's copy and the meshes read-only."""
+
+    def __init__(self, tmp: Path, env: dict, token: str | None, sandbox=None, limits=None):
         self.tmp, self.env, self.token = tmp, env, token
+        self.sandbox, self.limits = sandbox, limits
         self.km = self.kc = None
-        self.pid = None
+        self.pid = None             # the process jupyter_client started (bwrap, in the sandbox)
+        self.inner = None           # the kernel itself (in the sandbox: pid 1 of its namespace)
+        self.monitor = None         # disconnections of the output channel (a message too large)
         self.seen: set[int] = set()
 
-    def start(self) -> None:
+    def _manager(self):
         from jupyter_client import KernelManager
+        kernel = self
+
+        class Sandboxed(KernelManager):
+            def format_kernel_cmd(self, extra_arguments=None):
+                argv = super().format_kernel_cmd(extra_arguments)
+                if kernel.sandbox is None:
+                    return argv
+                from . import sandbox
+                meshes = (_ROOT / "meshes").resolve()
+                return sandbox.command(argv, kernel.tmp, kernel.sandbox, kernel.limits,
+                                       readonly=(kernel.tmp / "lib", *([meshes] if meshes.is_dir() else [])))
+
         # IPC sockets in the notebook's own folder: no TCP port another kernel could reach, no warning
-        self.km = KernelManager(kernel_name="python3", connection_file=str(self.tmp / "kernel.json"),
-                                transport="ipc", ip=str(self.tmp / "ipc"))
-        with _KERNEL_LOCK:          # a clean-up running meanwhile must not take the new kernel for an orphan
-            self.km.start_kernel(env=self.env, cwd=str(self.tmp / "work"))
-            self.pid = self.km.provisioner.process.pid
-            _KERNEL_PIDS.add(self.pid)
+        return Sandboxed(kernel_name="python3", connection_file=str(self.tmp / "kernel.json"),
+                         transport="ipc", ip=str(self.tmp / "ipc"))
+
+    def start(self) -> None:
+        self.km = self._manager()
+        self.km.write_connection_file()
+        if self.sandbox is not None:
+            self.sandbox.own(self.tmp / "kernel.json")
+        log = open(self.tmp / "kernel.log", "wb")
+        try:
+            with _KERNEL_LOCK:          # a clean-up running meanwhile must not take the new kernel for an orphan
+                self.km.start_kernel(env=self.env, cwd=str(self.tmp / "work"), stdout=log, stderr=log,
+                                     stdin=subprocess.DEVNULL)
+                self.pid = self.km.provisioner.process.pid
+                _KERNEL_PIDS.add(self.pid)
+        finally:
+            log.close()
         if os.getsid(self.pid) != self.pid:
             self.kill()
             raise RuntimeError("the kernel did not start in a session of its own")
         self.kc = self.km.blocking_client()
+        self.kc.context = _capped_context()
         self.kc.start_channels()
-        self.kc.wait_for_ready(timeout=60)
+        import zmq
+        # zmq drops a message over MAX_MESSAGE_BYTES by closing the connection (and connects again):
+        # the monitor tells when, so that the output is noted as cut
+        self.monitor = self.kc.iopub_channel.socket.get_monitor_socket(zmq.EVENT_DISCONNECTED)
+        try:
+            self.kc.wait_for_ready(timeout=60)
+        except RuntimeError as e:
+            tail = (self.tmp / "kernel.log").read_bytes()[-400:].decode("utf-8", "replace").strip()
+            raise core.KernelLost(f"the kernel did not start ({e})" + (f": {tail}" if tail else "")) from None
+        self.inner = self.pid
+        if self.sandbox is not None:
+            import psutil
+            try:
+                kids = psutil.Process(self.pid).children()
+                self.inner = kids[0].pid if kids else None
+            except psutil.Error:
+                self.inner = None
         # The kernel has read its key: without the file no other notebook's code can sign messages to it.
         Path(self.km.connection_file).unlink(missing_ok=True)
+
+    def interrupt(self) -> None:
+        """SIGINT to the kernel itself (in the sandbox not to bwrap, which would end on it)."""
+        if self.sandbox is None:
+            self.km.interrupt_kernel()
+        elif self.inner is not None:
+            try:
+                os.kill(self.inner, signal.SIGINT)
+            except OSError:
+                pass
 
     def _cpu(self) -> float:
         import psutil
@@ -401,8 +661,9 @@ class Kernel:
         run = Run()
         msg_id = self.kc.execute(code, store_history=False, allow_stdin=False, stop_on_error=False)
         t0, c0 = time.monotonic(), self._cpu()
-        interrupted_at = None
+        interrupted_at = replied_at = None
         next_poll = 0.0
+        kept = 0
         while True:
             try:
                 msg = self.kc.get_iopub_msg(timeout=0.05)
@@ -417,12 +678,36 @@ class Kernel:
                     out.pop("transient", None)
                     if kind == "error":
                         run.status = "error" if interrupted_at is None else "interrupted"
-                        run.error = {"ename": content.get("ename", ""), "evalue": content.get("evalue", ""),
-                                     "traceback": content.get("traceback", [])}
-                    if len(run.outputs) < 200:
+                        run.error = {"ename": str(content.get("ename", ""))[:200],
+                                     "evalue": str(content.get("evalue", ""))[:2000],
+                                     "traceback": [str(x)[:2000] for x in content.get("traceback", [])[:50]]}
+                    reply = kind == "display_data" and wire.MIME in (content.get("data") or {})
+                    size = _size(content)
+                    if reply or (kept + size <= MAX_OUTPUT_CHARS and len(run.outputs) < 200):
                         run.outputs.append(out)
+                        kept += 0 if reply else size
+                    else:
+                        run.cut = True
+                    del out, content
+                msg = None
                 continue
+            msg = None
             now = time.monotonic()
+            if self.monitor is not None and self.monitor.poll(0):
+                while self.monitor.poll(0):
+                    self.monitor.recv_multipart()
+                run.cut = True
+            if replied_at is None:
+                try:
+                    while True:
+                        rep = self.kc.get_shell_msg(timeout=0)
+                        if rep.get("parent_header", {}).get("msg_id") == msg_id:
+                            replied_at = now
+                except queue.Empty:
+                    pass
+            elif now - replied_at > 1.0:
+                run.cut = True          # the idle message was lost with a message too large to take
+                break
             if now < next_poll:
                 continue
             next_poll = now + 0.1
@@ -431,7 +716,7 @@ class Kernel:
                 run.status, run.lost = "lost", "the kernel died (a crash, or os._exit)"
                 return run
             if interrupted_at is None and (run.cpu_s > cpu_limit_s or now - t0 > wall_limit_s):
-                self.km.interrupt_kernel()
+                self.interrupt()
                 interrupted_at = now
                 run.status = "interrupted"
             elif interrupted_at is not None and now - interrupted_at > _GRACE_S:
@@ -448,6 +733,9 @@ class Kernel:
         pid = self.pid
         if pid is None:
             return
+        if self.sandbox is not None:
+            self._kill_sandbox()
+            return
         try:
             self.seen.update(k.pid for k in psutil.Process(pid).children(recursive=True))
         except psutil.Error:
@@ -460,8 +748,7 @@ class Kernel:
             sid = os.getsid(pid)
         except OSError:
             sid = None
-        if self.kc is not None:
-            self.kc.stop_channels()
+        self._close_channels()
         try:
             self.km.shutdown_kernel(now=True)
         except Exception:
@@ -506,6 +793,37 @@ class Kernel:
             pass
         self.pid = None
 
+    def _close_channels(self) -> None:
+        if self.kc is not None:
+            if self.monitor is not None:
+                try:
+                    self.kc.iopub_channel.socket.disable_monitor()
+                except Exception:
+                    pass
+                self.monitor.close(linger=0)
+                self.monitor = None
+            self.kc.stop_channels()
+
+    def _kill_sandbox(self) -> None:
+        """The kernel is pid 1 of its PID namespace: killing it kills every process of the namespace."""
+        if self.inner is not None:
+            try:
+                os.kill(self.inner, signal.SIGKILL)
+            except OSError:
+                pass
+        self._close_channels()
+        try:
+            self.km.shutdown_kernel(now=True)
+        except Exception:
+            pass
+        try:
+            self.km.cleanup_resources()
+        except Exception:
+            pass
+        with _KERNEL_LOCK:
+            _KERNEL_PIDS.discard(self.pid)
+        self.pid = self.inner = None
+
 
 def _safe_cpu(p) -> float:
     try:
@@ -536,6 +854,9 @@ class Options:
     timeout_s: float = DEFAULT_TIMEOUT_S
     task_time_s: float = DEFAULT_TASK_TIME_S
     cell_time_s: float = DEFAULT_CELL_TIME_S
+    unsafe: bool = False            # kernels run without the sandbox (and every result says so)
+    memory_bytes: int = sandbox.DEFAULT_MEMORY_BYTES
+    student_from: str = "auto"      # see student_of
 
 
 class Session:
@@ -543,15 +864,22 @@ class Session:
 
     def __init__(self, tmp: Path, cells: list, opts: Options, deadline: float):
         self.tmp, self.cells, self.opts, self.deadline = tmp, cells, opts, deadline
-        self.token = secrets.token_hex(8)
+        self.token = secrets.token_hex(8) if opts.unsafe else None
         self.env = kernel_env(tmp, self.token)
         (tmp / "work").mkdir(exist_ok=True)
+        self.slot = self.limits = None
+        if not opts.unsafe:
+            self.slot = sandbox.Slot()
+            self.limits = sandbox.Limits(memory_bytes=opts.memory_bytes,
+                                         cpu_s=int(opts.timeout_s + 60))
+            self.slot.own(tmp, *[p for p in tmp.rglob("*") if p.is_dir() and "lib" not in p.relative_to(tmp).parts])
         self.kernel = None
         self.skip: set[int] = set()          # cells that killed or hung the kernel
         self.errors: list[dict] = []
         self.lost: list[dict] = []
         self.stopped: list[dict] = []        # cells interrupted for time
         self.outputs: dict[int, list] = {}
+        self.cut: list[int] = []             # cells whose output was not all kept
         self.restarts = 0
 
     def left(self) -> float:
@@ -562,7 +890,7 @@ class Session:
         restarted without that cell (up to MAX_RESTARTS times)."""
         while True:
             self.close()
-            self.kernel = Kernel(self.tmp, self.env, self.token)
+            self.kernel = Kernel(self.tmp, self.env, self.token, self.slot, self.limits)
             self.kernel.start()
             errors, again = [], False
             for i, cell in enumerate(self.cells):
@@ -570,9 +898,11 @@ class Session:
                     continue
                 if self.left() <= 0:
                     raise TimeoutError(f"the notebook ran out of its {self.opts.timeout_s:g} s while cell {i + 1} ran")
-                run = self.kernel.execute(cell.source, self.opts.cell_time_s,
+                run = self.kernel.execute(_without_checks(cell.source), self.opts.cell_time_s,
                                           min(3 * self.opts.cell_time_s, max(self.left(), 1)))
                 self.outputs.setdefault(i, run.outputs)
+                if run.cut and i + 1 not in self.cut:
+                    self.cut.append(i + 1)
                 if run.status == "lost":
                     self.skip.add(i)
                     self.lost.append({"cell": i + 1, "ename": "KernelLost", "evalue": run.lost})
@@ -592,10 +922,18 @@ class Session:
                 self.errors = errors
                 raise core.KernelLost(f"the kernel was lost {self.restarts} times")
 
-    def close(self) -> None:
+    def close(self, last: bool = False) -> None:
         if self.kernel is not None:
             self.kernel.kill()
             self.kernel = None
+        if last and self.slot is not None:
+            self.slot.release()
+
+
+def _without_checks(source: str) -> str:
+    """A cell as the grader runs it: each ``grading.check(...)`` line becomes ``pass`` (the grader
+    checks every task itself, and the kernel is not told it is being graded)."""
+    return _CHECK_LINE.sub(lambda m: m.group(0)[: len(m.group(0)) - len(m.group(0).lstrip())] + "pass", source)
 
 
 def _cell_error(i: int, err: dict) -> dict:
@@ -617,8 +955,9 @@ def _strip_ansi(s: str) -> str:
 class Proxy:
     """The student's function as a checker sees it: each call runs in the kernel on plain data."""
 
-    def __init__(self, session: Session, expression: str, limit_s: float, why_missing: str):
+    def __init__(self, session: Session, expression: str, limit_s: float, why_missing: str, forbid: tuple = ()):
         self.session, self.expression, self.limit_s = session, expression, limit_s
+        self.forbid = tuple(forbid)
         self.why_missing = why_missing
         self.used_s = self.wall_s = 0.0
         self.lost = False
@@ -628,7 +967,7 @@ class Proxy:
         if kernel is None:
             raise core.KernelLost("the kernel is gone")
         code = (f"__import__('kr5lib.grading.wire', fromlist=['serve']).serve("
-                f"{self.expression!r}, {wire.dumps(args)!r}, {wire.dumps(dict(kwargs))!r})")
+                f"{self.expression!r}, {wire.dumps(args)!r}, {wire.dumps(dict(kwargs))!r}, {self.forbid!r})")
         left = self.limit_s - self.used_s
         t0 = time.monotonic()
         run = kernel.execute(code, max(left, 0.05), max(3 * left, 10.0))
@@ -704,9 +1043,14 @@ def grade_one(sub: Submission, masters: dict, lib: Library, opts: Options, save_
     import nbformat
     t0 = time.monotonic()
     out = {"notebook": sub.path, "student": None, "chapter": None, "score": 0, "max": 0, "tasks": [],
-           "errors": [], "notes": [], "reason": None, "seconds": 0.0}
+           "errors": [], "notes": [], "reason": None, "seconds": 0.0, "unsafe": opts.unsafe}
+    if opts.unsafe:
+        out["notes"].append(UNSAFE_NOTE)
+    out["notes"] += sub.notes
+    out["sha256"] = sub.sha256
     key = f"{id(out)}:{sub.path}"
-    lib.begin(key)
+    if opts.unsafe:                 # in the sandbox no kernel sees kr5lib's installed files
+        lib.begin(key)
     try:
         if sub.data is None:
             raise Unreadable(sub.error)
@@ -717,7 +1061,8 @@ def grade_one(sub: Submission, masters: dict, lib: Library, opts: Options, save_
         chapter, notes = chapter_of(nb, Path(sub.path).name)
         out["notes"] += notes
         master = masters.get(chapter)
-        out["student"] = student_of(sub.path, master[0] if master else None)
+        out["student"], who = student_of(sub.path, master[0] if master else None, opts.student_from)
+        out["notes"] += who
         if chapter is None or chapter not in lib.chapters:
             raise Unreadable("no graded task found: neither its metadata, its check cells nor its file name "
                              "name a chapter with tasks" if chapter is None else f"chapter {chapter} has no graded tasks")
@@ -740,7 +1085,7 @@ def grade_one(sub: Submission, masters: dict, lib: Library, opts: Options, save_
         out["reason"] = f"the grader failed on it: {type(e).__name__}: {_first_line(e)}"
         rows, nb = [], None
     finally:
-        changed, alone = lib.end(key)
+        changed, alone = lib.end(key) if opts.unsafe else ([], True)
         if changed and alone:
             out["notes"].append("changed kr5lib's installed files (restored): " + ", ".join(changed[:5]))
         elif changed:
@@ -777,7 +1122,7 @@ def _grade_in_kernel(nb, tasks, exprs, opts: Options, out: dict, lib: Library) -
                         rows.append(core.Result(t.id, t.title, 0, t.points, core.NOT_CHECKED,
                                                 "the master copy has no check cell for this task"))
                         continue
-                    proxy = Proxy(session, expr, opts.task_time_s, _why_missing(session.errors, session.lost))
+                    proxy = Proxy(session, expr, opts.task_time_s, _why_missing(session.errors, session.lost), t.forbid)
                     try:
                         r = core._run(t, proxy)
                     except core.KernelLost as e:
@@ -799,11 +1144,15 @@ def _grade_in_kernel(nb, tasks, exprs, opts: Options, out: dict, lib: Library) -
                     if session.left() <= 0 and reason is None:
                         reason = f"not checked: the notebook ran out of its {opts.timeout_s:g} s"
                 out["errors"] = sorted(session.errors + session.stopped, key=lambda e: e["cell"]) + session.lost
+                if session.cut:
+                    out["notes"].append(f"output cut: cell(s) {', '.join(map(str, session.cut))} printed more than "
+                                        f"the {MAX_OUTPUT_CHARS:,} characters the grader keeps of a notebook (or a "
+                                        f"message over {MAX_MESSAGE_BYTES // 2**20} MB); the rest was not kept")
                 for i, outs in session.outputs.items():
                     nb.cells[i].outputs = [_as_output(o) for o in outs]
                 _annotate(nb, rows)
             finally:
-                session.close() if "session" in locals() else None
+                session.close(last=True) if "session" in locals() else None
         finally:
             _make_writable(tmp)
     return rows
@@ -877,13 +1226,24 @@ def _save(nb, out: dict, folder: Path, taken: set) -> str:
 # --- the class ------------------------------------------------------------------------------------------
 
 def grade_paths(paths, masters_dir=None, opts: Options | None = None, jobs: int = 1, save_dir=None,
-                progress=None) -> list[dict]:
-    """Grade the notebooks at ``paths`` (all read before the first runs); one dict each, in order."""
+                progress=None, graded_before: dict | None = None) -> list[dict]:
+    """Grade the notebooks at ``paths`` (all read before the first runs); one dict each, in order.
+
+    ``progress(i, n, result)`` is called as soon as each result is known; ``graded_before``
+    ({(path, sha256): result}, see :class:`Record`) holds results kept from an earlier run of
+    the same files, which are not graded again."""
     opts = opts or Options()
-    subs = read_all(paths)
+    if not opts.unsafe:
+        why = sandbox.missing()
+        if why:
+            raise SandboxMissing(f"cannot grade in the sandbox: {why}. Install bubblewrap and util-linux "
+                                 "(make install names the system step), or give --unsafe to grade without it "
+                                 "(every result is then marked unsafe)")
+    subs = read_all(paths, masters_dir)
     lib = _lib()
     masters = read_masters(masters_dir if masters_dir is not None else _ROOT / "solutions")
     core._SECRET = secrets.randbits(63)
+    core._ISOLATE = functools.partial(_isolated, lib, opts)
     taken: set = set()
     results: list = [None] * len(subs)
     done = [0]
@@ -891,10 +1251,11 @@ def grade_paths(paths, masters_dir=None, opts: Options | None = None, jobs: int 
 
     def one(i):
         try:
-            r = grade_one(subs[i], masters, lib, opts, save_dir, taken)
+            r = (graded_before or {}).get((subs[i].path, subs[i].sha256)) if subs[i].sha256 else None
+            r = r if r is not None else grade_one(subs[i], masters, lib, opts, save_dir, taken)
         except Exception as e:      # the grader goes on with the next notebook, whatever happened
             r = {"notebook": subs[i].path, "student": None, "chapter": None, "score": 0, "max": 0, "tasks": [],
-                 "errors": [], "notes": [], "seconds": 0.0,
+                 "errors": [], "notes": [UNSAFE_NOTE] if opts.unsafe else [], "seconds": 0.0, "unsafe": opts.unsafe,
                  "reason": f"the grader failed on it: {type(e).__name__}: {_first_line(e)}"}
         results[i] = r
         with lock:
@@ -911,7 +1272,57 @@ def grade_paths(paths, masters_dir=None, opts: Options | None = None, jobs: int 
                 list(pool.map(one, range(len(subs))))
     finally:
         core._SECRET = None
+        core._ISOLATE = None
     return results
+
+
+#: Memory of a checker's subprocess (see :func:`_isolated`).
+JUDGE_MEMORY_BYTES = 2**30
+
+
+def _isolated(lib: Library, opts: Options, module: str, name: str, args: tuple):
+    """Run ``module.name(*args)`` in a subprocess of its own (in the sandbox unless --unsafe), with
+    kr5lib as read when grading started, ``opts.task_time_s`` of CPU time and a memory limit."""
+    limit = max(opts.task_time_s, 1.0)
+    with tempfile.TemporaryDirectory(prefix="kr5-judge-") as tmp:
+        tmp = Path(tmp)
+        lib.copy_to(tmp / "lib")
+        (tmp / "home").mkdir()
+        argv = [sys.executable, "-c", "from kr5lib.grading.wire import judge_main; judge_main()"]
+        slot = None
+        if not opts.unsafe:
+            slot = sandbox.Slot()
+            slot.own(tmp, tmp / "home")
+            meshes = (_ROOT / "meshes").resolve()
+            argv = sandbox.command(argv, tmp, slot, sandbox.Limits(memory_bytes=JUDGE_MEMORY_BYTES, processes=16,
+                                                                   cpu_s=int(limit + 1)),
+                                   readonly=(tmp / "lib", *([meshes] if meshes.is_dir() else [])))
+        env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "PYTHONPATH": str(tmp / "lib"),
+               "HOME": str(tmp / "home"), "MPLBACKEND": "Agg", "OPENBLAS_NUM_THREADS": "1", "LANG": "C.UTF-8"}
+        t0 = time.monotonic()
+        try:
+            p = subprocess.run(argv, input=wire.dumps([module, name, list(args), True]), capture_output=True,
+                               text=True, timeout=3 * limit + 5, env=env, cwd=str(tmp), start_new_session=True)
+        except subprocess.TimeoutExpired:
+            p = None
+        finally:
+            if slot is not None:
+                slot.release()
+            _make_writable(tmp)
+    wall = time.monotonic() - t0
+    if p is None or p.returncode in (-signal.SIGXCPU, -signal.SIGKILL) or (p.returncode and wall >= limit):
+        raise core.Mismatch(f"too slow: checking what your function returned took longer than the {limit:g} s "
+                            "of CPU time a check may use (a loop that runs too long?)")
+    try:
+        reply = json.loads(p.stdout[: wire.MAX_BYTES])
+    except ValueError:
+        tail = (p.stderr.strip().splitlines() or ["no message"])[-1][:300]
+        raise core.Mismatch(f"what your function returned could not be checked: the check ended ({tail})") from None
+    if "mismatch" in reply:
+        raise core.Mismatch(reply["mismatch"])
+    if "error" in reply:
+        raise core.Mismatch(f"what your function returned could not be checked: {reply['error']}")
+    return wire._decode(reply.get("value"))
 
 
 def format_report(r: dict) -> str:
@@ -932,22 +1343,87 @@ def format_report(r: dict) -> str:
     return "\n".join(lines)
 
 
+def check_output_path(path, what: str) -> str:
+    """``path`` as a file the grader may write: refused when it is a folder, a symbolic link or
+    anything but a regular file, or when its folder does not exist (raises ValueError)."""
+    path = str(path)
+    if os.path.islink(path):
+        raise ValueError(f"{what} {path} is a symbolic link: the grader does not write through links")
+    if os.path.isdir(path):
+        raise ValueError(f"{what} {path} is a folder: give a file name")
+    if os.path.lexists(path) and not os.path.isfile(path):
+        raise ValueError(f"{what} {path} is not a regular file")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise ValueError(f"{what} {path}: the folder {folder} does not exist")
+    return path
+
+
 def write_csv(results: list[dict], path) -> None:
-    """The gradebook: file, student, chapter, score, max, note, then the points of every task."""
+    """The gradebook: file, student, chapter, score, max, note, then the points of every task.
+
+    Written whole to a new file beside ``path`` and renamed over it, so that the gradebook on
+    disk is always complete (never half-written), and never through a symbolic link."""
+    path = check_output_path(path, "the gradebook")
     task_ids = []
     for r in results:
         for t in r["tasks"]:
             if t["task"] not in task_ids:
                 task_ids.append(t["task"])
     task_ids.sort(key=lambda tid: (tid[:2], _order(tid)))
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f)
-        w.writerow(["file", "student", "chapter", "score", "max", "note", *task_ids])
-        for r in results:
-            pts = {t["task"]: t["points"] for t in r["tasks"]}
-            note = "; ".join(([r["reason"]] if r["reason"] else []) + r.get("notes", []))
-            w.writerow([r["notebook"], r.get("student") or "", r.get("chapter") or "", _num(r["score"]), r["max"],
-                        note, *[_num(pts[t]) if t in pts else "" for t in task_ids]])
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=".grades-", suffix=".csv", dir=folder)
+    try:
+        with os.fdopen(fd, "w", newline="", encoding="utf-8") as f:
+            w = csv.writer(f)
+            w.writerow(["file", "student", "chapter", "score", "max", "note", *task_ids])
+            for r in results:
+                pts = {t["task"]: t["points"] for t in r["tasks"]}
+                note = "; ".join(([r["reason"]] if r["reason"] else []) + r.get("notes", []))
+                w.writerow([r["notebook"], r.get("student") or "", r.get("chapter") or "", _num(r["score"]), r["max"],
+                            note, *[_num(pts[t]) if t in pts else "" for t in task_ids]])
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+class Record:
+    """The run's results as JSON lines, one appended (in one write) as soon as each is known,
+    so that a grader killed half-way loses only the notebooks it was grading; ``--resume``
+    reads it back and skips every notebook whose file is unchanged."""
+
+    def __init__(self, path):
+        self.path = check_output_path(path, "the record")
+        self.lock = threading.Lock()
+
+    def load(self) -> dict:
+        """{(notebook, sha256): result} of the lines written before (a cut last line is skipped)."""
+        out = {}
+        if not os.path.exists(self.path):
+            return out
+        with open(self.path, encoding="utf-8") as f:
+            for line in f:
+                try:
+                    r = json.loads(line)
+                except ValueError:
+                    continue
+                if isinstance(r, dict) and r.get("sha256") and not str(r.get("reason") or "").startswith("the grader"):
+                    out[(r["notebook"], r["sha256"])] = r
+        return out
+
+    def append(self, r: dict) -> None:
+        line = (json.dumps(r, ensure_ascii=False) + "\n").encode("utf-8")
+        with self.lock:
+            fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+            try:
+                os.write(fd, line)
+                os.fsync(fd)
+            finally:
+                os.close(fd)
 
 
 def _order(tid: str) -> int:
@@ -968,7 +1444,15 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m kr5lib.grade", description=__doc__.split("\n")[0].replace("``", ""))
     p.add_argument("notebooks", nargs="+", help="the notebooks to grade")
     p.add_argument("--json", action="store_true", help="one JSON object per notebook and line, instead of tables")
-    p.add_argument("--csv", metavar="FILE", help="write the gradebook: one row per notebook")
+    p.add_argument("--csv", metavar="FILE", help="the gradebook: one row per notebook, rewritten (whole, by a "
+                   "rename) as soon as each result is known")
+    p.add_argument("--record", metavar="FILE", help="append each result to FILE as one JSON line as soon as it "
+                   "is known (what --resume reads)")
+    p.add_argument("--resume", action="store_true", help="with --record: keep the results FILE holds for "
+                   "notebooks whose bytes are unchanged, and grade only the others")
+    p.add_argument("--student-from", choices=STUDENT_FROM, default="auto",
+                   help="where the student's name comes from: nbgrader's submitted/STUDENT/ASSIGNMENT/ folders, "
+                        "the file name (STUDENT_NN_name.ipynb), the folder it is in, or auto (in that order)")
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="grade N notebooks at a time (default 1)")
     p.add_argument("--master", metavar="DIR", help="the master notebooks whose check cells are restored "
                    "(default: the solutions/ folder next to kr5lib)")
@@ -980,22 +1464,51 @@ def main(argv=None) -> int:
                    help=f"CPU seconds the student's function may use in one task (default {DEFAULT_TASK_TIME_S:g})")
     p.add_argument("--cell-time", type=float, default=DEFAULT_CELL_TIME_S, metavar="S",
                    help=f"CPU seconds one cell may use while the notebook runs (default {DEFAULT_CELL_TIME_S:g})")
+    p.add_argument("--memory", type=float, default=sandbox.DEFAULT_MEMORY_BYTES / 2**20, metavar="MB",
+                   help="the memory (address space) a kernel may use, in MB "
+                        f"(default {sandbox.DEFAULT_MEMORY_BYTES // 2**20})")
+    p.add_argument("--unsafe", action="store_true",
+                   help="grade without the sandbox where bubblewrap or user namespaces are missing "
+                        "(the kernels then run as the grader's own user; every result is marked unsafe)")
     args = p.parse_args(argv)
-    opts = Options(args.timeout, args.task_time, args.cell_time)
+    opts = Options(args.timeout, args.task_time, args.cell_time, args.unsafe, int(args.memory * 2**20),
+                   args.student_from)
+    try:
+        record = Record(args.record) if args.record else None
+        if args.csv:
+            check_output_path(args.csv, "the gradebook (--csv)")
+    except ValueError as e:
+        p.error(str(e))
+    if args.resume and record is None:
+        p.error("--resume needs --record FILE (the results to resume from)")
+    if not args.unsafe and sandbox.missing():
+        print(f"python -m kr5lib.grade: cannot grade in the sandbox: {sandbox.missing()}.\n"
+              "Install bubblewrap and util-linux (see make install's system step), or give --unsafe to grade "
+              "without the sandbox (every result is then marked unsafe).", file=sys.stderr)
+        return 2
+    before = record.load() if args.resume else {}
     _become_subreaper()
     _lib()
     sys.meta_path.insert(0, _NoLateImports)
+    known: list[dict] = []
+    kept_ids = {id(r) for r in before.values()}
 
     def progress(i, n, r):
-        print(f"[{i}/{n}] {r['notebook']}: {r['score']:g}/{r['max']}" + (f" ({r['reason']})" if r["reason"] else ""),
-              file=sys.stderr, flush=True)
-
-    print(f"grading {len(args.notebooks)} notebook(s) with {max(args.jobs, 1)} job(s) ...", file=sys.stderr, flush=True)
-    results = grade_paths(args.notebooks, args.master, opts, max(args.jobs, 1), args.save_executed, progress)
-    for r in results:
+        print(f"[{i}/{n}] {r['notebook']}: {r['score']:g}/{r['max']}" + (f" ({r['reason']})" if r["reason"] else "")
+              + (" (kept from the record)" if id(r) in kept_ids else ""), file=sys.stderr, flush=True)
+        known.append(r)
+        if args.csv:
+            write_csv(known, args.csv)
+        if record is not None and id(r) not in kept_ids:
+            record.append(r)                # last: a result recorded is in the gradebook too
         print(json.dumps(r, ensure_ascii=False) if args.json else format_report(r) + "\n", flush=True)
+
+    print(f"grading {len(args.notebooks)} notebook(s) with {max(args.jobs, 1)} job(s)"
+          + (" WITHOUT the sandbox (--unsafe)" if args.unsafe else " in the sandbox") + " ...",
+          file=sys.stderr, flush=True)
+    results = grade_paths(args.notebooks, args.master, opts, max(args.jobs, 1), args.save_executed, progress, before)
     if args.csv:
-        write_csv(results, args.csv)
+        write_csv(results, args.csv)            # in the order the notebooks were given
     return 1 if any(r["reason"] for r in results) else 0
 
 

@@ -15,6 +15,9 @@ from kr5lib import dh, ik, kuka
 from kr5lib.grading.core import Mismatch, case_rng, expect_close, graded, show, task
 from kr5lib.grading.hints import angle_slips, cos_of_degrees, expect_close_or_slip, name_slip
 
+#: What the chapter's text forbids in every task: the module that holds the answers.
+_IK = ("kr5lib.ik",)
+
 
 def _poses(n, seed):
     rng = case_rng(seed)
@@ -22,7 +25,8 @@ def _poses(n, seed):
     return [[915.0, 0.0, 1120.0, 0.0, 0.0, 0.0]] + kuka.forward(axes).round(3).tolist()
 
 
-@task("04.rotation_abc", points=1, title="the rotation R = Rz(A) Ry(B) Rx(C) of eq. 4.7")
+@task("04.rotation_abc", points=1, title="the rotation R = Rz(A) Ry(B) Rx(C) of eq. 4.7",
+      forbid=_IK + ("kr5lib.kuka.abc_to_matrix", "kr5lib.kuka.pose_to_matrix", "kr5lib.kuka.frame_matrix"))
 def _check_rotation_abc(answer):
     rng = case_rng(401)
     for a, b, c in [(0.0, 0.0, 0.0), (90.0, 0.0, 0.0), (0.0, 90.0, 0.0)] + rng.uniform(-180, 180, (3, 3)).round(1).tolist():
@@ -30,7 +34,7 @@ def _check_rotation_abc(answer):
                              1e-9, cos_of_degrees(lambda *abc: kuka.abc_to_matrix(abc), (a, b, c), what="A, B and C"))
 
 
-@task("04.wrist_centre", points=2, title="the wrist centre of a flange pose, eq. 4.8 for the KUKA flange")
+@task("04.wrist_centre", points=2, title="the wrist centre of a flange pose, eq. 4.8 for the KUKA flange", forbid=_IK)
 def _check_wrist_centre(answer):
     for pose in _poses(4, 402):
         expected = ik.wrist_centre(kuka._as_dh_frame6(np.array(pose))) * 1000.0
@@ -56,7 +60,8 @@ _ST_CASES = [[0.0, -150.0, 90.0, 0.0, 30.0, 0.0], [0.0, -160.0, 60.0, 0.0, -20.0
              [0.0, -90.0, 90.0, 0.0, -0.5, 0.0], [-0.5, -0.5, 90.0, -0.5, 5.0, -0.5]]
 
 
-@task("04.status_turn", points=2, title="the status S and turn T of a set of axes")
+@task("04.status_turn", points=2, title="the status S and turn T of a set of axes",
+      forbid=_IK + ("kr5lib.kuka.status_turn",))
 def _check_status_turn(answer):
     rng = case_rng(403)
     cases = [kuka.HOME.tolist(), [0.0, -90.0, 90.0, 0.0, -30.0, -10.0], [170.0, -45.0, 5.0, 100.0, 20.0, -200.0]]
@@ -113,7 +118,7 @@ def _closest_cases(rng):
     return cases + real
 
 
-@task("04.closest", points=1, title="the solution closest to the current axes")
+@task("04.closest", points=1, title="the solution closest to the current axes", forbid=_IK + ("kr5lib.kuka.closest",))
 def _check_closest(answer):
     rng = case_rng(404)
     for sols, current, what in _closest_cases(rng):
@@ -169,7 +174,8 @@ def _arm_cases():
 
 
 @task("04.arm_angles", points=2,
-      title="theta1, theta2, theta3 of one branch from the wrist centre (eq. 4.9, 4.3-4.4 with the offsets)")
+      title="theta1, theta2, theta3 of one branch from the wrist centre (eq. 4.9, 4.3-4.4 with the offsets)",
+      forbid=_IK)
 def _check_arm_angles(answer):
     for pw, shoulder, elbow in _arm_cases():
         call = f"arm_angles({pw}, shoulder={shoulder}, elbow={elbow})"
@@ -208,7 +214,8 @@ def _wrist_cases():
     return [(_wrist_matrix(t), flip) for t in thetas for flip in (0, 1)]
 
 
-@task("04.wrist_angles", points=2, title="theta4, theta5, theta6 from R_3^6 (eq. 4.11, corrected), both wrists")
+@task("04.wrist_angles", points=2, title="theta4, theta5, theta6 from R_3^6 (eq. 4.11, corrected), both wrists",
+      forbid=_IK)
 def _check_wrist_angles(answer):
     for R36, flip in _wrist_cases():
         call = f"wrist_angles(R36, flip={flip}) with R36 =\n{show(R36)}\n"
