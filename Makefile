@@ -71,7 +71,7 @@ lab: $(STAMP)
 # Two workers, one per core of the machines the course is tested on; PYTEST_ARGS= runs them in one.
 PYTEST_ARGS ?= -n 2
 
-test: $(STAMP)
+test: $(STAMP) $(HUB_PROXY)
 	MPLBACKEND=Agg $(BIN)/python -m pytest $(PYTEST_ARGS)
 
 bench: $(STAMP)
