@@ -24,6 +24,8 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 NBGRADER_SERVER_OFF := $(addprefix nbgrader.server_extensions.,formgrader course_list validate_assignment)
 NBGRADER_LAB_OFF    := $(addprefix @jupyter/nbgrader:,formgrader course-list create-assignment validate-assignment)
 
+HUB_PROXY    := hub/node_modules/.bin/configurable-http-proxy
+
 ROOT_FLAG := $(if $(filter 0,$(shell id -u)),--allow-root,)
 
 .PHONY: lab test install bench exercises site clean hub-proxy hub-course
@@ -92,7 +94,6 @@ clean:
 # image see the same list (tests/test_hub.py holds the two together).
 COURSE_FILES := README.md pyproject.toml environment.txt kr5lib meshes notebooks exercises jupyterlab-settings docs
 COURSE_DEST  ?= /srv/kr5-course
-HUB_PROXY    := hub/node_modules/.bin/configurable-http-proxy
 
 hub-proxy: $(HUB_PROXY)
 
