@@ -120,10 +120,23 @@ def test_the_seam_replays_on_the_seam_and_clear_of_the_cell(c):
     program.check_collisions(cell.WELDING_CELL_URDF)        # generate --cell accepts it
     assert c.collisions(log.axes, log.t, log.line) == []
     assert not [v for v in trajectory.check_limits(log.t, log.axes) if v.kind in ("range", "speed")]
-    # the TCP in the log is in the workpiece's base: the straight seam runs at x 146, z 0 from y 30 to 210
+    # the TCP in the log is in the workpiece's base: the straight seam runs at x 146, z 0 from y 30 to 210.
+    # Its two ends are exact stops, reached at the instants the plan names (its targets), which the
+    # 12 ms samples need not hit: the ends are read there, the samples between them lie on the seam
     on_seam = (np.abs(log.pose[:, 0] - 146.0) < 1e-6) & (np.abs(log.pose[:, 2]) < 1e-6)
-    assert log.pose[on_seam, 1].min() == pytest.approx(30.0, abs=1e-3)
-    assert log.pose[on_seam, 1].max() == pytest.approx(210.0, abs=1e-3)
+    seam_line = np.bincount(log.line[on_seam]).argmax()     # the LIN that welds it
+    k = next(k for k, target in enumerate(log.targets) if target[3] == seam_line)
+    (t0, q0, exact0, *_), (t1, q1, exact1, *_) = log.targets[k - 1], log.targets[k]
+    base = c.frame_pose("workpiece_corner")
+    assert exact0 and exact1
+    assert np.allclose(kuka.forward(q0, tool=cell.TORCH_TOOL, base=base)[:3], [146.0, 30.0, 0.0], atol=1e-6)
+    assert np.allclose(kuka.forward(q1, tool=cell.TORCH_TOOL, base=base)[:3], [146.0, 210.0, 0.0], atol=1e-6)
+    between = (log.t > t0 - 1e-9) & (log.t < t1 + 1e-9)
+    assert np.array_equal(on_seam, between)                  # on the seam exactly while it is welded
+    y = log.pose[between, 1]
+    assert np.all(np.diff(y) > 0) and 30.0 - 1e-6 <= y[0] and y[-1] <= 210.0 + 1e-6
+    # the first and last samples are within one 12 ms cycle at the weld's 0.02 m/s of its ends
+    assert y[0] - 30.0 < 0.24 and 210.0 - y[-1] < 0.24
     # and the CIRC's samples lie on the pipe's seam, 40 mm about its centre (150, 320) in the base
     circ_line = next(n for n, text in enumerate(src.splitlines(), 1) if text.lstrip().startswith("CIRC "))
     arc = log.pose[log.line == circ_line]
