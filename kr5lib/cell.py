@@ -1163,16 +1163,15 @@ def reach(abc_deg=(0.0, 90.0, 0.0), spacing_mm=50.0, height_mm=0.0, cell=None, t
     abc = tuple(float(v) for v in abc_deg)
     if len(abc) != 3:
         raise ValueError(f"abc_deg must be A, B, C (3 numbers), got {abc_deg}")
-    base_T = kuka.frame_matrix(base, "base")
     sts = [[[] for _ in xs] for _ in ys]
     reached = np.zeros((len(ys), len(xs), 8), bool)
     found, where = [], []
     for iy, y in enumerate(ys):
         for ix, x in enumerate(xs):
             # the grid is laid on the table in $ROBROOT; the pose is asked for in the base
-            p = np.array([x, y, z])
-            if base_T is not None:
-                p = base_T[:3, :3].T @ (p - base_T[:3, 3])
+            at = np.eye(4)
+            at[:3, 3] = (x, y, z)
+            p = kuka.flange_to_tcp(at, base=base)[:3, 3]
             try:
                 sols = kuka.inverse([*p, *abc], tool=tool, base=base)
             except kuka.KinematicsError:
@@ -1309,7 +1308,7 @@ def teach(pose_mm, near_deg, tool=TORCH_TOOL, base=None):
         ([146.0, 30.0, 0.0, 0.0, 45.0, 0.0], 6)
     """
     T_robroot = kuka.pose_to_matrix(np.asarray(pose_mm, float).reshape(6))
-    T_base = T_robroot if base is None else np.linalg.inv(kuka.frame_matrix(base, "base")) @ T_robroot
+    T_base = kuka.flange_to_tcp(T_robroot, base=base)          # $BASE^-1 T, no tool
     in_base = kuka.matrix_to_pose(T_base)
     sols = kuka.inverse(in_base, tool=tool, base=base, near=near_deg)
     if not len(sols):
