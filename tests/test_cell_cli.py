@@ -290,8 +290,11 @@ def test_each_escape_is_refused_by_generate_and_replay_with_the_bodies_and_the_t
         c = cell.load(CELL, cell.program_tool(motions))
         assert g["d"] == "0.0"
         nozzle = c.pair_names.index(("nozzle", "workpiece"))
-        d = c.distances(s.axes)[:, nozzle]
-        assert 0.0 <= d.min() < 0.01             # a contact (to the 3 decimals of the pose), not an overlap
+        # the LIN stops exactly on the web, at an instant of its own (the plan's target), which the
+        # 12 ms samples need not hit: a contact there (to the 3 decimals of the pose), no overlap anywhere
+        (q_stop,) = [q for _, q, exact, ln, _ in s.targets if ln == line and exact]
+        assert 0.0 <= c.distances(np.array([q_stop]))[0, nozzle] < 0.01
+        assert c.distances(s.axes)[:, nozzle].min() >= 0.0
         others = np.delete(c.distances(s.axes) - c.clearances() * 1000.0, nozzle, axis=1)
         assert (others > 0).all()                                                    # nothing else is near
 
@@ -323,7 +326,7 @@ def test_cli_start_imports_no_collision_library(tmp_path):
 # from one 12 ms sample to the next, and the WAIT puts every crossing half-way between two samples
 NEAR, FAR = "5.9567 -93.4298 111.4009 -9.1495 27.4832 12.3512", "4.2453 -63.3252 75.5827 -5.5236 32.9429 7.6444"
 ACROSS_THE_WEB = ("HOME AXIS 0 -90 90 0 0 0\nTOOL FRAME 350 0 -150 0 45 0\n"
-                  f"TRAP AXIS {NEAR} 30\nWAIT SEC 0.0069\n"
+                  f"TRAP AXIS {NEAR} 30\nWAIT SEC 0.0069\nACC AXIS 100\n"
                   + "".join(f"TRAP AXIS {FAR if k % 2 == 0 else NEAR} 100\n" for k in range(18)))
 
 

@@ -41,7 +41,10 @@ def _pose_of_tcp(z_mm):
 
 
 CLEAR = _pose_of_tcp(500.0)        # the wire 100 mm above the table, pointing down
-COLLIDING = _pose_of_tcp(380.0)    # the nozzle 20 mm into the table top
+COLLIDING = _pose_of_tcp(380.0)    # the wire's tip 20 mm into the table top, the nozzle 5 mm
+#: what the torch puts into the table at COLLIDING: the nozzle and the 15 mm of wire out of it
+INTO_THE_TABLE = {("nozzle", "table"), ("wire", "table"), ("wire_tip", "table")}
+TORCH_RED = ["/kr5/tool/nozzle", "/kr5/tool/wire", "/kr5/tool/wire_tip"]
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +54,7 @@ def c():
 
 def test_the_two_poses_are_what_the_tests_take_them_for(c):
     assert c.touching(CLEAR) == set()
-    assert c.touching(COLLIDING) == {"nozzle", "table"}
+    assert c.touching(COLLIDING) == {"nozzle", "wire", "wire_tip", "table"}
 
 
 # --- the cell's bodies -------------------------------------------------------------------------
@@ -147,10 +150,10 @@ def test_contacts_colour_exactly_the_bodies_of_the_hits(c):
     t = np.linspace(0.0, 1.0, 21)
     q = CLEAR + np.outer(np.clip(2 * t - 0.5, 0, 1), COLLIDING - CLEAR)
     hits = c.collisions(q, t)
-    assert hits and {(h.body_a, h.body_b) for h in hits} == {("nozzle", "table")}
+    assert hits and {(h.body_a, h.body_b) for h in hits} == INTO_THE_TABLE
     v = viz.View().robot(COLLIDING, torch=True).cell(c).contacts(hits)
-    assert sorted(v._red) == ["/cell/table", "/kr5/tool/nozzle"]
-    for path in ("/cell/table", "/kr5/tool/nozzle"):
+    assert sorted(v._red) == ["/cell/table"] + TORCH_RED
+    for path in ["/cell/table"] + TORCH_RED:
         assert color_of(v, path)[:3] == pytest.approx(RED)
     for path in ["/cell/floor", "/cell/workpiece", "/cell/fixture", "/kr5/tool/torch"] + \
             [f"/kr5/{link}" for link in model.LINK_NAMES]:
@@ -159,7 +162,8 @@ def test_contacts_colour_exactly_the_bodies_of_the_hits(c):
     v.contacts(c.touching([0, -180, -15, 0, 0, 0]))
     assert sorted(v._red) == ["/kr5/arm", "/kr5/column"]
     assert color_of(v, "/cell/table")[:3] == pytest.approx(v.CELL_COLORS["table"])
-    assert color_of(v, "/kr5/tool/nozzle")[:3] != pytest.approx(RED)
+    for path in TORCH_RED:
+        assert color_of(v, path)[:3] != pytest.approx(RED)
     v.contacts(())
     assert v._red == {} and color_of(v, "/kr5/arm")[:3] == pytest.approx(model.link_color("arm")[:3])
 
@@ -175,15 +179,19 @@ def test_contacts_in_an_animation_show_at_the_hits_times(c):
     t = np.linspace(0.0, 2.0, 41)
     q = CLEAR + np.outer(np.sin(np.pi * t / 2.0) ** 2, COLLIDING - CLEAR)   # down, in, and back up
     hits = c.collisions(q, t)
-    assert len(hits) == 1
-    h = hits[0]
+    assert sorted((h.body_a, h.body_b) for h in hits) == sorted(INTO_THE_TABLE)   # one hit per pair
     v = viz.View().robot(CLEAR, torch=True).cell(c).animate(t, q).contacts(hits)
     clips = {a["path"]: a["clip"] for a in _cmd(v, ("a",))["animations"]}
-    for path in ("/cell/table/hit", "/kr5/tool/nozzle/hit"):
+    # each torch body is red through its own hit, the table through all three (the wire's tip goes
+    # in first and comes out last)
+    spans = {f"/kr5/tool/{h.body_a}/hit": (h.t_start_s, h.t_end_s) for h in hits}
+    spans["/cell/table/hit"] = (min(h.t_start_s for h in hits), max(h.t_end_s for h in hits))
+    assert spans["/cell/table/hit"] == spans["/kr5/tool/wire_tip/hit"] != spans["/kr5/tool/nozzle/hit"]
+    for path, (t_start, t_end) in spans.items():
         keys = clips["/meshcat" + path]["tracks"][0]["keys"]
         assert [k["value"] for k in keys] == [False, True, False]
-        assert keys[1]["time"] == pytest.approx(h.t_start_s, abs=1e-6)
-        assert keys[2]["time"] == pytest.approx(h.t_end_s + 1 / 25.0, abs=1e-6)     # one frame at 25 /s
+        assert keys[1]["time"] == pytest.approx(t_start, abs=1e-6)
+        assert keys[2]["time"] == pytest.approx(t_end + 1 / 25.0, abs=1e-6)      # one frame at 25 /s
         assert _cmd(v, ("p", path, "visible"))["value"] is False      # hidden until its time
     assert "/meshcat/cell/floor/hit" not in clips and "/meshcat/kr5/tool/torch/hit" not in clips
     assert any(a["path"] == "/meshcat/kr5/base" for a in _cmd(v, ("a",))["animations"])   # the robot still moves
@@ -297,7 +305,7 @@ def test_a_pendant_replay_into_the_table_shows_the_hit(c):
     pen._go(COLLIDING)
     pen.record("PTP", 50.0)
     panel.replay()
-    assert {(h.body_a, h.body_b) for h in panel.hits} == {("nozzle", "table")}
+    assert {(h.body_a, h.body_b) for h in panel.hits} == INTO_THE_TABLE
     assert "collision: " in pen.message and "nozzle and table" in pen.message
     clips = {a["path"] for a in _cmd(pen.view, ("a",))["animations"]}
     assert {"/meshcat/cell/table/hit", "/meshcat/kr5/tool/nozzle/hit"} <= clips
