@@ -306,9 +306,10 @@ def test_a_pendant_replay_into_the_table_shows_the_hit(c):
     pen.record("PTP", 50.0)
     panel.replay()
     assert {(h.body_a, h.body_b) for h in panel.hits} == INTO_THE_TABLE
-    assert "collision: " in pen.message and "nozzle and table" in pen.message
+    # the message names the first hit, the wire's tip (the torch's lowest point), and counts the others
+    assert "collision: " in pen.message and "wire_tip and table" in pen.message and "(and 2 more)" in pen.message
     clips = {a["path"] for a in _cmd(pen.view, ("a",))["animations"]}
-    assert {"/meshcat/cell/table/hit", "/meshcat/kr5/tool/nozzle/hit"} <= clips
+    assert {"/meshcat/cell/table/hit"} | {f"/meshcat{path}/hit" for path in TORCH_RED} <= clips
     assert PendantPanel(Pendant(view=False)).hits == []
 
 
