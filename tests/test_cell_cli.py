@@ -321,13 +321,18 @@ def test_cli_start_imports_no_collision_library(tmp_path):
     assert r.stdout.split() == ["1", "False", "False"], r.stderr
 
 
-# 18 PTPs at 100 % across the web of the workpiece (8 mm thick, x 1146 .. 1154, top at z 510),
-# the wire pointing down and its tip 3 mm below the web's top where it crosses, at 1.6 m/s: 19 mm
-# from one 12 ms sample to the next, and the WAIT puts every crossing half-way between two samples
+# 18 PTPs at 100 % (PDAT ACC 100: $ACC_AXIS at the profile's DEF_ACC_PTP, 50 %) across the web of
+# the workpiece (8 mm thick, x 1146 .. 1154, top at z 510), the wire pointing down and its tip 3 mm
+# below the web's top where it crosses, more than 18 mm from one 12 ms sample to the next. The PTPs
+# out and back take as long, and one crosses as long after its start as the other before its end:
+# the WAITs (the first, then one after each PTP out and one after each PTP back) put every crossing
+# half-way between two samples
 NEAR, FAR = "5.9567 -93.4298 111.4009 -9.1495 27.4832 12.3512", "4.2453 -63.3252 75.5827 -5.5236 32.9429 7.6444"
 ACROSS_THE_WEB = ("HOME AXIS 0 -90 90 0 0 0\nTOOL FRAME 350 0 -150 0 45 0\n"
-                  f"TRAP AXIS {NEAR} 30\nWAIT SEC 0.0069\nACC AXIS 100\n"
-                  + "".join(f"TRAP AXIS {FAR if k % 2 == 0 else NEAR} 100\n" for k in range(18)))
+                  f"TRAP AXIS {NEAR} 30\nWAIT SEC 0.0044\n"
+                  + "".join(f"TRAP AXIS {FAR} 100\nWAIT SEC 0.007\nTRAP AXIS {NEAR} 100\nWAIT SEC 0.001\n"
+                            for _ in range(9)))
+ACROSS_LINES = list(range(5, 41, 2))          # the 18 PTPs' lines, a WAIT after each
 
 
 def test_eighteen_fast_ptps_across_the_web_collide_between_the_samples(tmp_path, capsys, monkeypatch):
@@ -346,7 +351,8 @@ def test_eighteen_fast_ptps_across_the_web_collide_between_the_samples(tmp_path,
     assert np.allclose(dense.axes[::24][:len(s.t)], s.axes[:len(dense.axes[::24])], atol=1e-9)
     truth = c.collisions(dense.axes, dense.t, dense.line, swept=False)
     assert len(truth) == 18 and {(h.body_a, h.body_b) for h in truth} == {("wire_tip", "workpiece")}
-    assert all(-3.1 < h.distance_mm < -2.9 for h in truth) and sorted({h.line for h in truth}) == list(range(5, 23))
+    assert all(-3.1 < h.distance_mm < -2.9 for h in truth) and sorted({h.line for h in truth}) == ACROSS_LINES
+    assert all(abs(h.t_s % 0.012 - 0.006) < 0.001 for h in truth)      # half-way between two samples
     tcp = kuka.forward(s.axes, tool=cell.TORCH_TOOL)
     step = np.linalg.norm(np.diff(tcp[:, :3], axis=0), axis=1)
     assert step.max() > 18.0                        # mm per cycle: more than twice the web's 8 mm
