@@ -34,6 +34,8 @@ def hand_compositions(text):
     """[(line number, what, line)] of the lines of a source that compose frames by hand."""
     out = []
     for n, line in enumerate(text.splitlines(), 1):
+        if line.lstrip().startswith("@"):
+            continue                                   # a decorator (@functools...), no product
         for what, pattern in PATTERNS.items():
             if pattern.search(line):
                 out.append((n, what, line.strip()))
@@ -54,6 +56,7 @@ def test_the_search_finds_each_shape_and_passes_kuka_calls():
         "frames = self._robots[name] @ model.link_frames(q)",
         "R = T0[:3, :3].T @ T1[:3, :3]",
         "x @= tool_speed",
+        "@functools.lru_cache(maxsize=None)",
     ]))
     assert [n for n, _, _ in found] == [1, 2, 3, 4, 5, 6]
 
