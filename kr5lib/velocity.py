@@ -322,7 +322,7 @@ def _skew(p):
 
 
 def adjoint(T):
-    """The adjoint [Ad_T] of a 4x4 transform (mm), MR eq. 3.83: ``(..., 4, 4)`` -> ``(..., 6, 6)``.
+    """The adjoint [Ad_T] of a 4x4 transform (mm), MR (3.83): ``(..., 4, 4)`` -> ``(..., 6, 6)``.
 
     It maps a twist (w, v) written in frame b to the same twist written in frame a, for
     T = T_ab: [[R, 0], [[p] R, R]] with [p] the skew matrix of the origin p (mm).
@@ -347,7 +347,7 @@ def space_jacobian(axes_deg):
     rad/s) of the point of the flange's body that is at the BASE origin at this instant, not the
     flange's origin. From the geometric Jacobian J = (v_p; w) at the flange origin p:
     v_s = v_p - w x p = v_p + p x w, so J_s = [[0, I], [I, [p]]] J. Column i is the screw of axis
-    i, (z_i, -z_i x q_i) for a point q_i on it (MR eq. 5.11).
+    i, (z_i, -z_i x q_i) for a point q_i on it (MR (5.11)).
 
     >>> Js = space_jacobian([0, -90, 90, 0, 0, 0])
     >>> Js[:, 0].round(3).tolist()                  # A1 about -z through the origin: no v_s

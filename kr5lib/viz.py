@@ -733,7 +733,7 @@ class View:
         Example:
             >>> v = View().robot().tool(tcp=True)
             >>> sorted(p for p in v._cmds if p[0] == "o" and p[1].startswith("/kr5/tool/"))
-            [('o', '/kr5/tool/nozzle'), ('o', '/kr5/tool/torch')]
+            [('o', '/kr5/tool/nozzle'), ('o', '/kr5/tool/torch'), ('o', '/kr5/tool/wire'), ('o', '/kr5/tool/wire_tip')]
         """
         from kr5lib import cell as cell_mod
 

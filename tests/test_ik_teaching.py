@@ -1,5 +1,6 @@
 """The step-by-step inverse kinematics of chapter 04 (kr5lib.ik.one_branch and its steps) against
 the batched solution, and the checkers of the two tasks that ask students to write those steps."""
+import dataclasses
 import numpy as np
 import pytest
 
@@ -215,7 +216,11 @@ def test_arm_angles_names_the_branch_a_swapped_sign_gives():
 
 def test_wrist_angles_passes_the_solution_and_not_the_blank():
     assert verdict("04.wrist_angles", student_wrist()).passed
-    assert verdict("04.wrist_angles", ik_wrist_deg).passed
+    # kr5lib's own teaching version is right with the task's rule lifted, and refused under it
+    lifted = dataclasses.replace(core.lookup("04.wrist_angles"), forbid=())
+    assert core._run(lifted, ik_wrist_deg).passed
+    refused = verdict("04.wrist_angles", ik_wrist_deg)
+    assert not refused.passed and "not to use kr5lib.ik" in refused.message, refused.message
     assert verdict("04.wrist_angles", blank).status == core.NOT_ATTEMPTED
 
 
