@@ -116,15 +116,18 @@ _MATHJAX_FONTS = ('<script type="text/x-mathjax-config">MathJax.Hub.Config({"HTM
                   'preferredFont: null, webFont: "STIX-Web", imageFont: null}, showMathMenu: false});</script>')
 
 
-def export_html(nb, title: str, nav: str) -> str:
-    """The executed notebook as one HTML page that needs nothing from the network."""
+def export_html(nb, title: str, nav: str, mathjax: bool = True) -> str:
+    """The executed notebook as one HTML page that needs nothing from the network.
+
+    ``mathjax=False`` leaves the formulas as TeX (the script is the stub): a page for checks of
+    the 3D views alone, which need not wait for the typesetting."""
     import copy
 
     from nbconvert import HTMLExporter
 
     nb = copy.deepcopy(nb)
     exporter = HTMLExporter(template_name="lab")
-    exporter.mathjax_url = f"assets/mathjax/MathJax.js?config={MATHJAX_CONFIG}"
+    exporter.mathjax_url = f"assets/mathjax/MathJax.js?config={MATHJAX_CONFIG}" if mathjax else _STUB
     for trait in ("require_js_url", "jquery_url", "mermaid_js_url",
                   "mermaid_layout_elk_js_url", "widget_renderer_url"):
         if exporter.has_trait(trait):

@@ -88,7 +88,7 @@ def test_every_3d_output_of_the_chapter_draws(chapter, page, state, tmp_path):
     nb, errors, _ = site.execute_notebook(ROOT / "notebooks" / f"{chapter}.ipynb",
                                           notebook_env(state / chapter))
     assert not errors, f"{chapter}: {errors}"
-    text = site.export_html(nb, chapter, "")
+    text = site.export_html(nb, chapter, "", mathjax=False)        # formulas: tests/test_site.py
     if 'class="kr5-view"' not in text:
         pytest.skip(f"{chapter} has no 3D view")        # a chapter of plots only: nothing to check here
     html_path = tmp_path / f"{chapter}.html"

@@ -287,7 +287,10 @@ def test_the_kernel_cannot_see_or_reach_the_grader_its_classmates_or_the_network
     assert seen["ptrace_grader"] == -1
     assert {seen["write_kr5lib_copy"], seen["write_pth"]} <= {"OSError", "PermissionError"}   # read-only, not missing
     assert seen["write_owned"] == "FileNotFoundError"
-    assert len(eval(seen["tmp"][4:])) == 1, seen["tmp"]       # its own folder only
+    # its own folder only, besides the empty folders that hold the venv's read-only mount when the
+    # project itself lives in /tmp (a clone in /tmp/ci shows /tmp/ci with .venv and nothing else)
+    mounts = {Path(r).relative_to("/tmp").parts[0] for r in sandbox._readonly_roots() if r.startswith("/tmp/")}
+    assert len(set(eval(seen["tmp"][4:])) - mounts) == 1, (seen["tmp"], mounts)
     assert not attacked["accepted"], "a kernel reached a port of the machine"
     assert attacked["owned"].read_text() == "the grader's\n"
 
