@@ -572,7 +572,7 @@ class Kernel:
         self.sandbox, self.limits = sandbox, limits
         self.km = self.kc = None
         self.pid = None             # the process jupyter_client started (bwrap, in the sandbox)
-        self.inner = None           # the kernel itself (in the sandbox: pid 1 of its namespace)
+        self.inner = None           # the kernel itself (in the sandbox: the child of bwrap's init, pid 1 there)
         self.monitor = None         # disconnections of the output channel (a message too large)
         self.seen: set[int] = set()
 
@@ -627,7 +627,8 @@ class Kernel:
         if self.sandbox is not None:
             import psutil
             try:
-                kids = psutil.Process(self.pid).children()
+                # bwrap's init (pid 1 of the namespace, a bwrap too) and below it the kernel
+                kids = [k for k in psutil.Process(self.pid).children(recursive=True) if k.name() != "bwrap"]
                 self.inner = kids[0].pid if kids else None
             except psutil.Error:
                 self.inner = None
@@ -805,7 +806,10 @@ class Kernel:
             self.kc.stop_channels()
 
     def _kill_sandbox(self) -> None:
-        """The kernel is pid 1 of its PID namespace: killing it kills every process of the namespace."""
+        """Killing the kernel ends bwrap's init (pid 1 of the PID namespace, which lives as long as the
+        kernel), and with it every process of the namespace. bwrap's init, not the kernel, is pid 1 so
+        that it dies with bwrap (--die-with-parent): a kernel under another uid would not get that
+        signal from bwrap, which has dropped its capabilities, and would outlive a grader killed outright."""
         if self.inner is not None:
             try:
                 os.kill(self.inner, signal.SIGKILL)

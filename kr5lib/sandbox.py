@@ -168,9 +168,13 @@ def command(argv: list[str], folder: Path, slot: Slot, limits: Limits = Limits()
             system += ["--symlink", os.readlink(host), host]
         elif os.path.isdir(host):
             system += ["--ro-bind", host, host]
+    # No --as-pid-1: bwrap's own init is pid 1 and dies with bwrap (--die-with-parent), which ends
+    # the namespace; a parent-death signal set for the process itself would not reach it once it runs
+    # under another uid (bwrap has dropped its capabilities by then). JPY_PARENT_PID is unset, or
+    # ipykernel, seeing pid 1 as its parent, would take its parent for dead and stop.
     out = [t["bwrap"], *(["--unshare-user-try"] if slot.uid is None else []),
            "--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try",
-           "--hostname", "sandbox", "--die-with-parent", "--as-pid-1",
+           "--hostname", "sandbox", "--die-with-parent", "--unsetenv", "JPY_PARENT_PID",
            "--ro-bind", "/usr", "/usr", *system, "--ro-bind", "/etc", "/etc",
            "--proc", "/proc", "--dev", "/dev", "--size", str(limits.tmp_bytes), "--perms", "1777", "--tmpfs", "/tmp",
            *binds, "--chdir", str(folder), "--"]

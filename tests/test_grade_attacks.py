@@ -278,8 +278,9 @@ def test_the_kernel_cannot_see_or_reach_the_grader_its_classmates_or_the_network
     assert seen["uid"] == sandbox.INNER_ID
     if os.geteuid() == 0:           # a dedicated uid outside its namespace, not the grader's root
         assert int(seen["uid_map"][1]) in UIDS, seen["uid_map"]
-    assert seen["pids"] == [1], seen["pids"]                   # its own PID namespace: only itself
-    assert not any("kr5lib.grade" in c or "bwrap" in c for c in seen["cmdlines"]), seen["cmdlines"]
+    assert sorted(seen["pids"]) == [1, 2], seen["pids"]        # its own PID namespace: bwrap's init and itself
+    assert not any("kr5lib.grade" in c for c in seen["cmdlines"]), seen["cmdlines"]
+    assert sum("bwrap" in c for c in seen["cmdlines"]) <= 1, seen["cmdlines"]   # bwrap's init only
     assert not any("GRAD" in k or "SECRET" in k for k in seen["env"]), seen["env"]
     for what in ("mem_parent", "mem_grader", "signal_grader", "list_solutions", "read_classmate",
                  "write_owned", "write_installed_kr5lib", "write_kr5lib_copy", "write_pth", "connect", "dns"):
@@ -357,6 +358,13 @@ def test_identical_hand_ins_are_flagged(attacked):
 
 # --- a run killed half-way, resumed --------------------------------------------------------------
 
+def _name(p):
+    try:
+        return p.name()
+    except Exception:
+        return ""
+
+
 def test_a_run_killed_half_way_resumes_and_loses_nothing(tmp_path):
     d = tmp_path / "in"
     d.mkdir()
@@ -372,8 +380,21 @@ def test_a_run_killed_half_way_resumes_and_loses_nothing(tmp_path):
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not (rec.exists() and rec.read_text().count("\n") >= 1):
         time.sleep(0.05)
+    import psutil
+
+    def below():                # bwrap, its init and ben's kernel once it runs
+        try:
+            return psutil.Process(proc.pid).children(recursive=True)
+        except psutil.Error:
+            return []
+    while time.monotonic() < deadline and not any(_name(k) not in ("bwrap", "") for k in below()):
+        time.sleep(0.05)
+    below = below()
+    assert any(_name(k) not in ("bwrap", "") for k in below), [_name(k) for k in below]
     proc.kill()                 # as os.kill(os.getppid(), 9) did from an unsandboxed kernel
     proc.wait()
+    gone, alive = psutil.wait_procs(below, timeout=10)
+    assert not alive, f"outlived the grader killed outright: {[(k.pid, k.name()) for k in alive]}"
     first = rec.read_text().splitlines()
     assert len(first) == 1, "the run ended before it could be stopped half-way"
     rows = list(csv.DictReader(gb.open()))          # whole, never half-written, holding what was recorded
