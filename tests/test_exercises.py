@@ -101,14 +101,18 @@ def test_a_bad_solution_stops_the_generator_before_it_writes_anything(tmp_path):
     assert proc.returncode == 2 and "02_bad.ipynb, cell 1, line 2" in proc.stderr
 
 
-def test_the_command_line_check_fails_when_an_exercise_is_out_of_date(tmp_path):
+def test_the_command_line_check_fails_when_an_exercise_is_out_of_date(tmp_path, capsys):
+    # the command's main() in this process (the test above runs `python -m kr5lib.exercises` itself;
+    # each such start imports nbgrader, 2-3 s)
     src = tmp_path / "solutions"
     src.mkdir()
     nbformat.write(nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("x = 1")]), src / "06_demo.ipynb")
-    cmd = [sys.executable, "-m", "kr5lib.exercises", str(src), str(tmp_path / "exercises")]
-    assert subprocess.run(cmd + ["--check"], capture_output=True).returncode == 1
-    assert subprocess.run(cmd, capture_output=True).returncode == 0
-    assert subprocess.run(cmd + ["--check"], capture_output=True).returncode == 0
+    argv = [str(src), str(tmp_path / "exercises")]
+    assert exercises.main(argv + ["--check"]) == 1
+    assert "out of date: " in capsys.readouterr().out and not (tmp_path / "exercises").exists()
+    assert exercises.main(argv) == 0
+    assert exercises.main(argv + ["--check"]) == 0
+    assert capsys.readouterr().out.splitlines()[-1].endswith("exercises: up to date")
 
 
 def test_regenerating_the_exercises_changes_nothing():
