@@ -180,10 +180,14 @@ def kr5_arc_jacobian_determinant():
     -sin(theta5)
     """
     theta = joint_symbols(6)
-    w = chain_matrix(KR5_ARC, theta, upto=4)[:3, 3]            # the wrist centre, origin of frame 4 (m)
-    arm = sp.factor(sp.trigsimp(sp.expand(w.jacobian(theta[:3]).det())))
-    R36 = chain_matrix(KR5_ARC, theta, start=3, upto=5)        # frames 4 and 5 seen from frame 3
-    R34 = chain_matrix(KR5_ARC, theta, start=3, upto=4)
+    # the products are left unsimplified: the determinant, written in sines and cosines of the single
+    # angles (expand_trig) and factored, comes out as a polynomial times sin^2 + cos^2 factors, which
+    # trigsimp folds; the same closed form as simplifying every product first, a fifth of the time
+    w = chain_matrix(KR5_ARC, theta, upto=4, simplify=False)[:3, 3]     # the wrist centre, origin of frame 4 (m)
+    det = w.jacobian(theta[:3]).det()
+    arm = sp.factor(sp.trigsimp(sp.factor(sp.expand(sp.expand_trig(det)))))
+    R36 = chain_matrix(KR5_ARC, theta, start=3, upto=5, simplify=False)  # frames 4 and 5 seen from frame 3
+    R34 = chain_matrix(KR5_ARC, theta, start=3, upto=4, simplify=False)
     Z = sp.Matrix.hstack(sp.Matrix([0, 0, 1]), R34[:3, 2], R36[:3, 2])
     return arm, sp.simplify(Z.det()), theta
 
