@@ -23,7 +23,7 @@ from pathlib import Path
 import psutil
 import pytest
 
-from nbenv import EXECUTED_ENV, notebook_env
+from nbenv import EXECUTED_ENV, measure_figures, notebook_env
 
 ROOT = Path(__file__).resolve().parents[1]
 CHAPTERS = sorted(p.stem for p in (ROOT / "notebooks").glob("*.ipynb"))
@@ -54,7 +54,8 @@ def _settle(look, seconds=5.0):
 
 
 def _nbval_chapter(name: str, folder: Path) -> dict:
-    """nbval over one chapter in a subprocess; the executed notebook lands in folder/NAME.ipynb."""
+    """nbval over one chapter in a subprocess; the executed notebook lands in folder/NAME.ipynb, what its
+    kernel measured of each figure in the file named by "figures" (tests/nbenv.py, measure_figures)."""
     state = folder / f"{name}.state"
     private_tmp = state / "tmp"
     private_tmp.mkdir(parents=True, exist_ok=True)
@@ -64,6 +65,8 @@ def _nbval_chapter(name: str, folder: Path) -> dict:
                 "PYTEST_DISABLE_PLUGIN_AUTOLOAD": "1",     # nbval and the keeper only: a quicker start
                 "TMPDIR": str(private_tmp), "TEMP": str(private_tmp), "TMP": str(private_tmp),
                 "PYTHONPATH": os.pathsep.join([str(ROOT / "tests"), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)})
+    figures = state / "figures.jsonl"
+    measure_figures(env, figures)
     t0 = time.monotonic()
     proc = subprocess.run(
         [sys.executable, "-m", "pytest", "-p", "nbval", "-p", "nbenv", "--nbval-lax", "-q", "-p", "no:cacheprovider",
@@ -82,7 +85,7 @@ def _nbval_chapter(name: str, folder: Path) -> dict:
     executed = folder / f"{name}.ipynb"
     return {"returncode": proc.returncode, "output": proc.stdout + proc.stderr, "seconds": seconds,
             "processes_left": described, "temp_left": temp_left,
-            "notebook": str(executed) if executed.is_file() else None}
+            "notebook": str(executed) if executed.is_file() else None, "figures": str(figures)}
 
 
 @pytest.fixture(scope="session")

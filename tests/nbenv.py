@@ -1,4 +1,5 @@
 """The environment in which the tests run notebooks: Jupyter, IPython and matplotlib state in a temp folder."""
+import json
 import os
 import shlex
 import sys
@@ -55,3 +56,76 @@ def pytest_sessionfinish(session):
         part = target.with_suffix(".part")
         nbformat.write(nb_file.nb, part)
         part.replace(target)
+
+
+# --- every figure measured as the kernel draws it -----------------------------------------------------
+# In the chapter runs (tests/conftest.py) an IPython start-up file in the run's own IPYTHONDIR wraps
+# matplotlib's print_figure: for each PNG the inline backend writes it appends one JSON line (the cell's
+# ordinal among the cells the kernel ran, that cell's source, the PNG's width and dpi, the smallest font
+# size drawn and the three smallest texts) to a file of the run. It leaves no name in the user's
+# namespace and prints nothing, so the outputs nbval compares are those of a plain kernel.
+# tests/test_chapter_text.py reads the lines back (figures_drawn) and applies the notebook-width rule.
+_MEASURE = r'''
+def _kr5_measure_figures(out_file):
+    import io, json, struct
+    import matplotlib.backend_bases as bb
+    import matplotlib.text as mt
+    from IPython import get_ipython
+
+    ran = {"ordinal": 0, "source": None}
+
+    def pre_run_cell(info):
+        ran["ordinal"] += 1
+        ran["source"] = info.raw_cell
+
+    get_ipython().events.register("pre_run_cell", pre_run_cell)
+    print_figure = bb.FigureCanvasBase.print_figure
+
+    def measured(self, filename, *args, **kwargs):
+        out = print_figure(self, filename, *args, **kwargs)
+        if isinstance(filename, io.BytesIO) and (kwargs.get("format") or "") == "png":
+            width = struct.unpack(">I", filename.getvalue()[16:20])[0]
+            dpi = kwargs.get("dpi") or self.figure.dpi
+            dpi = self.figure.dpi if dpi == "figure" else dpi
+            drawn = [t for t in self.figure.findobj(mt.Text) if t.get_visible() and t.get_text().strip()]
+            sizes = [t.get_fontsize() for t in drawn if t.get_figure() is not None]
+            texts = sorted((t.get_fontsize(), t.get_text().strip()[:30]) for t in drawn)[:3]
+            with open(out_file, "a", encoding="utf-8") as f:
+                f.write(json.dumps({"ordinal": ran["ordinal"], "source": ran["source"], "width": width,
+                                    "dpi": float(dpi), "size_pt": min(sizes) if sizes else None,
+                                    "texts": texts}) + "\n")
+        return out
+
+    bb.FigureCanvasBase.print_figure = measured
+
+
+_kr5_measure_figures(%r)
+del _kr5_measure_figures
+'''
+
+
+def measure_figures(env: dict, out_file: Path) -> None:
+    """Kernels started with ``env`` (from notebook_env) record every figure they draw into out_file."""
+    startup = Path(env["IPYTHONDIR"]) / "profile_default" / "startup"
+    startup.mkdir(parents=True, exist_ok=True)
+    (startup / "00-kr5-measure-figures.py").write_text(_MEASURE % str(out_file), encoding="utf-8")
+    Path(out_file).write_text("", encoding="utf-8")
+
+
+def figures_drawn(out_file: Path, executed) -> list:
+    """(code cell number, PNG width, dpi, smallest font size in pt, smallest texts) of every figure that
+    the measured run recorded in out_file; ``executed`` is the notebook that run wrote (its code cells
+    numbered from 1 in the notebook's order, as nbval shows them)."""
+    code = [c for c in executed.cells if c.cell_type == "code"]
+    # the kernel counts the cells it ran; IPython runs no blank one (it returns before its events)
+    ran = sorted((c.execution_count, k) for k, c in enumerate(code, start=1)
+                 if c.execution_count is not None and c.source.strip())
+    figures = []
+    for line in Path(out_file).read_text(encoding="utf-8").splitlines():
+        item = json.loads(line)
+        number = ran[item["ordinal"] - 1][1] if 0 < item["ordinal"] <= len(ran) else None
+        if number is None or code[number - 1].source != item["source"]:
+            raise AssertionError(f"{out_file}: a figure drawn by a cell the notebook does not hold: "
+                                 f"{(item['source'] or '')[:200]!r}")
+        figures.append((number, item["width"], item["dpi"], item["size_pt"], item["texts"]))
+    return figures

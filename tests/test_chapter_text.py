@@ -180,86 +180,32 @@ def test_chapter_07_reach_of_the_fillet_orientation_is_as_the_text_counts_it():
 # --- every figure readable at the notebook's width ------------------------------------------------------
 # JupyterLab shows a figure at its size in pixels, or shrunk to the width of the notebook when it is wider.
 # At 900 px (a notebook beside the file browser on a laptop's screen) every text of a matplotlib figure must
-# stand at least 9 px high. The chapters run in a kernel that measures each figure as the inline backend
-# writes it: its PNG width and the font size of every text drawn.
+# stand at least 9 px high. Each chapter's one run under nbval (tests/conftest.py) measures each figure as
+# the inline backend writes it: its PNG width and the font size of every text drawn.
 
 NOTEBOOK_WIDTH_PX = 900
 MIN_TEXT_PX = 9.0
 FIGURE_CHAPTERS = ("00", "01", "02", "03", "04", "05", "06", "07", "08", "09", "10", "11")
 
-_MEASURE = r'''
-import io, struct, matplotlib.backend_bases as _bb, matplotlib.text as _mt
-_kr5_figures = []
-_kr5_print = _bb.FigureCanvasBase.print_figure
-def _kr5_measure(self, filename, *args, **kwargs):
-    out = _kr5_print(self, filename, *args, **kwargs)
-    fmt = kwargs.get("format") or ""
-    if isinstance(filename, io.BytesIO) and fmt == "png":
-        width = struct.unpack(">I", filename.getvalue()[16:20])[0]
-        dpi = kwargs.get("dpi") or self.figure.dpi
-        dpi = self.figure.dpi if dpi == "figure" else dpi
-        sizes = [t.get_fontsize() for t in self.figure.findobj(_mt.Text)
-                 if t.get_visible() and t.get_text().strip() and t.get_figure() is not None]
-        texts = sorted((t.get_fontsize(), t.get_text().strip()[:30]) for t in self.figure.findobj(_mt.Text)
-                       if t.get_visible() and t.get_text().strip())[:3]
-        _kr5_figures.append((width, float(dpi), min(sizes) if sizes else None, texts))
-    return out
-_bb.FigureCanvasBase.print_figure = _kr5_measure
-'''
 
+def figure_text_px(result):
+    """(code cell number, PNG width px, smallest text px on screen, the smallest texts) of every figure
+    that the chapter's run under nbval drew (chapter_run's result, measured by tests/nbenv.py)."""
+    from conftest import executed_notebook
+    from nbenv import figures_drawn
 
-def figure_text_px(path):
-    """(code cell number, PNG width px, smallest text px on screen, the smallest texts) of every figure."""
-    import copy
-    import json as _json
-    import os
-
-    import nbformat
-    from nbclient import NotebookClient
-
-    nb = nbformat.read(path, as_version=4)
-    code = [c for c in nb.cells if c.cell_type == "code"]
-    for k, c in enumerate(code, start=1):
-        c.metadata["kr5_cell"] = k
-    nb.cells.insert(0, nbformat.v4.new_code_cell(_MEASURE))
-    nb.cells.append(nbformat.v4.new_code_cell("import json; print(json.dumps(_kr5_figures))"))
-    # each figure is tagged with the cell that drew it: the count of figures after every cell
-    marks = []
-    for c in list(nb.cells[1:-1]):
-        if c.cell_type == "code":
-            i = nb.cells.index(c)
-            nb.cells.insert(i + 1, nbformat.v4.new_code_cell(f"_kr5_figures.append(('cell', {c.metadata['kr5_cell']}))"))
-    env_path = os.path.dirname(path)
-    from nbclient.exceptions import CellTimeoutError
-    for attempt in (1, 2):
-        # nbval's limit per cell; a kernel that sat idle without ever answering (seen once in a full run,
-        # the chapter's cells run in seconds) gets one fresh kernel, a cell that runs too long fails twice
-        run = copy.deepcopy(nb)
-        try:
-            NotebookClient(run, timeout=120, kernel_name="python3", resources={"metadata": {"path": env_path}}).execute()
-            break
-        except CellTimeoutError:
-            if attempt == 2:
-                raise
-    nb = run
-    text = "".join(o.get("text", "") for o in nb.cells[-1].outputs)
-    found, out = [], []
-    for item in _json.loads(text):
-        if item[0] == "cell":
-            out += [(item[1], *f) for f in found]
-            found = []
-        else:
-            width, dpi, size_pt, texts = item
-            if size_pt is not None:
-                px = size_pt * dpi / 72.0 * min(1.0, NOTEBOOK_WIDTH_PX / width)
-                found.append((width, round(px, 1), texts))
+    out = []
+    for number, width, dpi, size_pt, texts in figures_drawn(result["figures"], executed_notebook(result)):
+        if size_pt is not None:
+            px = size_pt * dpi / 72.0 * min(1.0, NOTEBOOK_WIDTH_PX / width)
+            out.append((number, width, round(px, 1), [tuple(t) for t in texts]))
     return out
 
 
 @pytest.mark.notebooks
 @pytest.mark.parametrize("number", FIGURE_CHAPTERS)
-def test_every_figure_of_a_chapter_reads_at_the_notebooks_width(number):
-    figures = figure_text_px(chapter(number))
+def test_every_figure_of_a_chapter_reads_at_the_notebooks_width(number, chapter_run):
+    figures = figure_text_px(chapter_run(chapter(number).stem))
     assert figures, f"chapter {number} drew no figure"
     small = [f for f in figures if f[2] < MIN_TEXT_PX]
     assert small == [], (f"chapter {number}: figures whose smallest text is under {MIN_TEXT_PX} px at "
