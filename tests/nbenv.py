@@ -8,14 +8,42 @@ from pathlib import Path
 from kr5lib.grading.core import GRADING_ENV, RESULTS_ENV
 
 
+_font_list = []
+
+
+def matplotlib_font_list() -> tuple:
+    """(file name, text) of matplotlib's font cache, built once per process from the fonts installed.
+
+    Each run's MPLCONFIGDIR is its own and starts empty, so each would scan the fonts and write this
+    list again (0.2-0.4 s of every kernel); notebook_env puts a copy in it instead. matplotlib reads it
+    as the cache it wrote itself (it checks the version in its name and inside)."""
+    if not _font_list:
+        import tempfile
+
+        from matplotlib import font_manager
+
+        with tempfile.TemporaryDirectory() as folder:
+            path = Path(folder) / f"fontlist-v{font_manager.FontManager.__version__}.json"
+            font_manager.json_dump(font_manager.FontManager(), path)
+            _font_list.append((path.name, path.read_text(encoding="utf-8")))
+    return _font_list[0]
+
+
 def notebook_env(tmp: Path) -> dict:
-    """os.environ plus Agg plots, the short test mode (KR5_FAST) and every config dir inside ``tmp``."""
+    """os.environ plus Agg plots, the short test mode (KR5_FAST) and every config dir inside ``tmp``
+    (matplotlib's with the font cache in place), with Python's byte code written and read again."""
     env = dict(os.environ, MPLBACKEND="Agg", KR5_FAST="1", PYDEVD_DISABLE_FILE_VALIDATION="1")
     for var, sub in (("JUPYTER_CONFIG_DIR", "jupyter/config"), ("JUPYTER_DATA_DIR", "jupyter/data"),
                      ("JUPYTER_RUNTIME_DIR", "jupyter/runtime"), ("IPYTHONDIR", "ipython"),
                      ("MPLCONFIGDIR", "matplotlib")):
         env[var] = str(Path(tmp) / sub)
         Path(env[var]).mkdir(parents=True, exist_ok=True)
+    name, text = matplotlib_font_list()
+    (Path(env["MPLCONFIGDIR"]) / name).write_text(text, encoding="utf-8")
+    # Where the environment forbids byte code (PYTHONDONTWRITEBYTECODE), every kernel and subprocess
+    # would compile kr5lib and tests/ anew (about 0.1 s each): their __pycache__ is git-ignored and not
+    # copied into the course or the graders' projects.
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     env.pop(RESULTS_ENV, None)        # a notebook run by a test writes into no outer results file
     env.pop(GRADING_ENV, None)        # and checks itself, as in the student's own kernel
     return env
