@@ -3,7 +3,8 @@
 A view (kr5lib.viz.View) is a list of meshcat commands. This module carries them: meshcat's
 viewer script (`viewer_script`, 0.85 MB, put into the page once per kernel: `script_needed`,
 `script_sent`, `reset_page`), the boot script that starts one viewer per display of a view
-(`BOOT_JS`, each display in a pane of its own), the live channel to the shown panes (`Channel`,
+(`BOOT_JS`, each display in a pane of its own, which draws only while it is in sight and plays
+its animation when it first comes into sight), the live channel to the shown panes (`Channel`,
 a hidden ipywidgets Output that runs `PUSH_JS` with the new commands, and `page_channel`), a
 live meshcat server for a separate tab that dies with its kernel (`Server`), and what the kernel
 knows of the cell being run (`cell_of_request`, `execution_count`, `in_kernel`).
@@ -177,6 +178,38 @@ BOOT_JS = r"""(function(){
   var decode = function(s) { var b = atob(s), a = new Uint8Array(b.length);
     for (var i = 0; i < b.length; i++) { a[i] = b.charCodeAt(i); } return a; };
   var viewer = new MeshCat.Viewer(pane);
+  // Only a view in sight draws: out of the window its render loop stops (no frame, no animation
+  // step) and starts again when it comes back, where its animation left off. An animation set to
+  // play (meshcat plays it when it arrives) waits until its pane is at least partly in sight and
+  // then plays from its start: at page load, or when a live push brings it to a view out of sight.
+  var inSight = !window.IntersectionObserver, looping = false, waiting = false;
+  var frame = function() {
+    if (!inSight) { looping = false; return; }
+    requestAnimationFrame(frame);
+    viewer.animator.update();
+    if (viewer.needs_render) { viewer.render(); }
+  };
+  viewer.animate = function() { if (!looping && inSight) { looping = true; frame(); } };
+  var setAnimation = viewer.set_animation.bind(viewer);
+  viewer.set_animation = function(animations, options) {
+    options = options || {};
+    var play = options.play === undefined || !!options.play;
+    waiting = play && !inSight;
+    options.play = play && inSight;
+    setAnimation(animations, options);
+  };
+  var sight = function(on) {
+    if (on === inSight) { return; }
+    inSight = on;
+    if (!on) { return; }
+    var a = viewer.animator;
+    if (a.playing) { a.clock.getDelta(); }        // the time spent out of sight is not played
+    if (waiting) { waiting = false; if (!a.playing) { a.reset(); a.play(); } }
+    viewer.set_dirty(); viewer.animate();
+  };
+  if (window.IntersectionObserver) {
+    new IntersectionObserver(function(es) { sight(es[es.length - 1].isIntersecting); }).observe(pane);
+  }
   var resize = viewer.set_3d_pane_size.bind(viewer);
   viewer.set_3d_pane_size = function(w, h) {
     w = (w === undefined) ? pane.clientWidth : w; h = (h === undefined) ? pane.clientHeight : h;

@@ -657,9 +657,13 @@ class View:
     # --- animation ----------------------------------------------------------------------------
     def animate(self, times_s, axes_deg, name="kr5", trace=True, play=True, loop=False, fps=25.0,
                 controls=None):
-        """Animate robot `name` along sampled axes (N, 6) in deg at times_s (N,). It plays once when
-        shown; its play controls (play, pause, reset, a time slider) are under meshcat's folded
-        panel, "Open Controls" -> Animations, or open from the start with controls=True.
+        """Animate robot `name` along sampled axes (N, 6) in deg at times_s (N,). It plays once, from
+        its start, when its view first comes into sight on the page (at least partly in the window;
+        not at page load, so an animation further down waits until it is scrolled to); a view out
+        of sight draws nothing and goes on where it left off when it is back. With play=False it
+        stays at its start until its play control is pressed. Its play controls (play, pause,
+        reset, a time slider) are under meshcat's folded panel, "Open Controls" -> Animations, or
+        open from the start with controls=True.
 
         Samples are thinned to at most fps per second of motion; a joint out of
         its Table 4.1 range shows its red ring while it is out. With trace=True

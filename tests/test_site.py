@@ -305,3 +305,80 @@ def test_every_3d_view_renders_the_robot_without_a_kernel(site, browser, name, t
         assert colours > 50, f"{name}: view {k} is blank ({colours} colours); see {tmp_path}"
         assert robot > 2000, f"{name}: view {k} shows no robot ({robot} coloured pixels); see {tmp_path}"
     assert browser.problems() == [], f"{name}: {browser.problems()}"
+
+
+# The k-th view's viewer on the page: frames it has drawn (three.js counts them), its animation's time
+# (the furthest of its clips) and whether it plays.
+_VIEWER_STATE = """(function(k){
+    var pane = document.querySelectorAll('.kr5-view')[k].firstElementChild, found = null;
+    Object.keys(window.kr5viewers || {}).forEach(function(id){ window.kr5viewers[id].panes.forEach(function(p){
+        if (p.pane === pane) { found = p.viewer; } }); });
+    if (!found) { return null; }
+    var a = found.animator;
+    return {frames: found.renderer.info.render.frame, playing: a.playing,
+            time: a.actions.reduce(function(m, x) { return Math.max(m, x.time); }, 0)};
+})(%d)"""
+
+
+def _pane_shot(page, k):
+    at = page.evaluate(f"""(function(){{ var r = document.querySelectorAll('.kr5-view')[{k}].getBoundingClientRect();
+        return {{x: r.left + window.scrollX, y: r.top + window.scrollY, w: r.width, h: r.height}}; }})()""")
+    return np.asarray(page.screenshot({"x": at["x"], "y": at["y"], "width": at["w"], "height": at["h"]})).astype(int)
+
+
+def test_an_animation_plays_when_it_comes_into_sight_and_a_view_out_of_sight_draws_nothing(browser, tmp_path):
+    """A page with a view of play=False at the top and an animation below the fold (900 px window): the
+    animation neither advances nor draws until it is scrolled into sight, then plays from its start
+    (its pixels change); out of sight again it stops drawing and stands; the play=False view never plays."""
+    from kr5lib import viz
+    from kr5lib.viz import HOME_DEG
+
+    t = np.linspace(0.0, 6.0, 151)       # long enough not to end while the test watches it
+    q = HOME_DEG + np.outer(t / 6.0, [120.0, -30.0, 40.0, 0.0, 60.0, 0.0])
+    still = viz.View(height=400).robot(HOME_DEG).animate(t, q, trace=False, play=False)
+    moving = viz.View(height=400).robot(HOME_DEG).animate(t, q, trace=False)
+    page = ("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"></head><body style=\"margin:0\">\n"
+            + still.html(script=True) + '\n<div style="height:2000px"></div>\n' + moving.html(script=False)
+            + "\n</body></html>\n")
+    (tmp_path / "fold.html").write_text(page, encoding="utf-8")
+    browser.events.clear()
+    browser.local = None
+    browser.open((tmp_path / "fold.html").resolve().as_uri(), settle_s=0.0)
+    state = lambda k: browser.evaluate(_VIEWER_STATE % k)
+    deadline = time.monotonic() + 60
+    while not (state(0) and state(1) and state(0)["frames"] > 1) and time.monotonic() < deadline:
+        time.sleep(0.1)       # both started, and the view in sight has drawn
+    before = state(1)
+    time.sleep(1.5)
+    below = state(1)
+    assert below is not None and below["frames"] == before["frames"] <= 1, \
+        f"the view below the fold draws: {before} then {below}"
+    assert not below["playing"] and below["time"] == 0.0, f"the animation below the fold plays: {below}"
+
+    browser.evaluate("document.querySelectorAll('.kr5-view')[1].scrollIntoView({block: 'center'})")
+    deadline = time.monotonic() + 30
+    while state(1)["frames"] < below["frames"] + 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    first = _pane_shot(browser, 1)
+    time.sleep(1.0)
+    later = _pane_shot(browser, 1)
+    seen = state(1)
+    changed = int((np.abs(first - later).max(axis=-1) > 40).sum())
+    assert seen["playing"] and 0.0 < seen["time"] < 6.0, f"the animation in sight does not play: {seen}"
+    assert changed > 500, f"the animation in sight does not move on screen ({changed} px changed)"
+
+    browser.evaluate("window.scrollTo(0, 0)")
+    time.sleep(0.3)
+    away = state(1)
+    time.sleep(1.0)
+    still_away = state(1)
+    assert still_away["frames"] == away["frames"] and still_away["time"] == away["time"], \
+        f"the view out of sight draws on: {away} then {still_away}"
+    browser.evaluate("document.querySelectorAll('.kr5-view')[1].scrollIntoView({block: 'center'})")
+    time.sleep(0.5)
+    back = state(1)
+    assert back["frames"] > still_away["frames"] and back["time"] > still_away["time"], \
+        f"the animation does not go on when back in sight: {still_away} then {back}"
+    top = state(0)
+    assert not top["playing"] and top["time"] == 0.0, f"the view with play=False plays: {top}"
+    assert browser.problems() == [], browser.problems()
