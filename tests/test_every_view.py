@@ -53,7 +53,7 @@ def site_folder(page):
     shutil.rmtree(tmp, ignore_errors=True)
 
 
-def open_page(page, url, timeout_s=300, settle_s=3.0):
+def open_page(page, url, timeout_s=300):
     """Load url and wait until every view on it has started (or the time is up): a chapter's page
     of several MB with a dozen WebGL viewers takes a while on a loaded machine."""
     page.call("Page.navigate", url=url)
@@ -61,12 +61,30 @@ def open_page(page, url, timeout_s=300, settle_s=3.0):
     while page.evaluate("document.readyState") != "complete":
         if time.monotonic() > deadline:
             raise RuntimeError(f"{url} did not load within {timeout_s} s")
-        time.sleep(0.5)
+        time.sleep(0.1)
     started = ("Array.from(document.querySelectorAll('.kr5-view')).every(function(v) {"
                " return v.firstElementChild && v.firstElementChild.getAttribute('data-kr5') === 'on'; })")
     while not page.evaluate(started) and time.monotonic() < deadline:
-        time.sleep(0.5)
-    time.sleep(settle_s)
+        time.sleep(0.1)
+
+
+# The k-th view's viewer, once it has drawn its scene and nothing is left to draw, its animation
+# paused (meshcat's own pause): true; false before. meshcat draws once when it is made, before the
+# view's commands: a second frame is the scene's; a view draws only in sight. The shot waits for
+# a frame of the page, which an animation drawing every frame of a heavy scene in software delays
+# by seconds; that an animation plays in sight is tests/test_site.py's check.
+_DRAWN = """(function(k){ var pane = document.querySelectorAll('.kr5-view')[k].firstElementChild, ok = false;
+    Object.keys(window.kr5viewers || {}).forEach(function(id){ window.kr5viewers[id].panes.forEach(function(p){
+        if (p.pane !== pane) { return; }
+        ok = !p.viewer.needs_render && p.viewer.renderer.info.render.frame >= 2;
+        if (ok && p.viewer.animator.playing) { p.viewer.animator.pause(); } }); });
+    return ok; })(%d)"""
+
+
+def wait_drawn(page, k, timeout_s=30):
+    deadline = time.monotonic() + timeout_s
+    while not page.evaluate(_DRAWN % k) and time.monotonic() < deadline:
+        time.sleep(0.05)
 
 
 def drawn_pixels(img):
@@ -115,7 +133,7 @@ def test_every_3d_output_of_the_chapter_draws_and_every_formula_is_typeset(chapt
             at = page.evaluate(f"""(function(){{ var v = document.querySelectorAll('.kr5-view')[{v['k']}];
                 v.scrollIntoView({{block: 'center'}}); var r = v.getBoundingClientRect();
                 return {{x: r.left + window.scrollX, y: r.top + window.scrollY}}; }})()""")
-            time.sleep(0.6)
+            wait_drawn(page, v["k"])     # (a view that never draws is found blank below)
             data = page.call("Page.captureScreenshot", format="png", captureBeyondViewport=False,
                              clip={"x": at["x"], "y": at["y"], "width": v["w"], "height": v["h"], "scale": 1})["data"]
             img = Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB")
