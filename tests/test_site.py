@@ -333,8 +333,8 @@ def test_an_animation_plays_when_it_comes_into_sight_and_a_view_out_of_sight_dra
     from kr5lib import viz
     from kr5lib.viz import HOME_DEG
 
-    t = np.linspace(0.0, 6.0, 151)       # long enough not to end while the test watches it
-    q = HOME_DEG + np.outer(t / 6.0, [120.0, -30.0, 40.0, 0.0, 60.0, 0.0])
+    t = np.linspace(0.0, 20.0, 201)      # long enough not to end while the test watches it, on a loaded machine
+    q = HOME_DEG + np.array([-140.0, 0, 0, 0, 0, 0]) + np.outer(t / 20.0, [280.0, -30.0, 40.0, 0.0, 60.0, 0.0])
     still = viz.View(height=400).robot(HOME_DEG).animate(t, q, trace=False, play=False)
     moving = viz.View(height=400).robot(HOME_DEG).animate(t, q, trace=False)
     page = ("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"></head><body style=\"margin:0\">\n"
@@ -364,18 +364,24 @@ def test_an_animation_plays_when_it_comes_into_sight_and_a_view_out_of_sight_dra
     later = _pane_shot(browser, 1)
     seen = state(1)
     changed = int((np.abs(first - later).max(axis=-1) > 40).sum())
-    assert seen["playing"] and 0.0 < seen["time"] < 6.0, f"the animation in sight does not play: {seen}"
+    assert seen["playing"] and 0.0 < seen["time"] < 20.0, f"the animation in sight does not play: {seen}"
     assert changed > 500, f"the animation in sight does not move on screen ({changed} px changed)"
 
     browser.evaluate("window.scrollTo(0, 0)")
-    time.sleep(0.3)
-    away = state(1)
+    away, deadline = state(1), time.monotonic() + 15
+    while time.monotonic() < deadline:       # the page takes its time to see the scroll when loaded
+        time.sleep(0.3)
+        now, away = away, state(1)
+        if now == away:
+            break
     time.sleep(1.0)
     still_away = state(1)
     assert still_away["frames"] == away["frames"] and still_away["time"] == away["time"], \
         f"the view out of sight draws on: {away} then {still_away}"
     browser.evaluate("document.querySelectorAll('.kr5-view')[1].scrollIntoView({block: 'center'})")
-    time.sleep(0.5)
+    deadline = time.monotonic() + 30
+    while state(1)["frames"] <= still_away["frames"] + 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
     back = state(1)
     assert back["frames"] > still_away["frames"] and back["time"] > still_away["time"], \
         f"the animation does not go on when back in sight: {still_away} then {back}"
