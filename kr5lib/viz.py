@@ -56,7 +56,7 @@ API (lengths in mm and angles in deg at this boundary, like kr5lib.kuka):
     view.target(pose_mm, name="target")     # a target frame: X,Y,Z,A,B,C or a 4x4 (mm)
     view.trace(points_mm, name="trace")     # a polyline, e.g. the TCP path (N, 3)
     view.points(points_mm, colors=None, name="points", size_mm=25)   # workspace points
-    view.animate(times_s, axes_deg, name="kr5", trace=True, controls=None)   # plays once when shown;
+    view.animate(times_s, axes_deg, name="kr5", trace=True, controls=None)   # plays once when in sight;
                                             # e.g. the samples of krl.program.Program(...).plan()
     view.camera(position_mm, target_mm, fov_deg=45)
     view.robot(axes_deg, torch=True, tcp=True)   # with kr5lib.cell's welding torch on the flange
