@@ -262,6 +262,16 @@ KERNEL_READY = ("!!(window.jupyterapp && window.jupyterapp.shell.currentWidget"
                 " && window.jupyterapp.shell.currentWidget.sessionContext.session.kernel.connectionStatus === 'connected')")
 
 
+KERNEL = "window.jupyterapp.shell.currentWidget.sessionContext.session.kernel"
+
+
+def kernel_done(page):
+    """Wait until the current notebook's kernel has handled everything the page sent it before (the
+    clicks', drags' and typed values' messages): an empty request is answered after them, and the
+    idle that ends it comes after their outputs."""
+    page.eval(f"{KERNEL}.requestExecute({{code: '', silent: true, store_history: false}}).done.then(() => true)")
+
+
 def wait_for_notebook(page, timeout=90):
     page.wait_for("!!(window.jupyterapp && document.querySelector('.jp-Notebook'))", timeout=timeout)
     page.wait_for(KERNEL_READY, timeout=timeout)
@@ -300,7 +310,7 @@ def run_jog_notebook(page, timeout=90):
     page.eval("window.jupyterapp.commands.execute('notebook:run-all-cells')")
     page.wait_for(f"{A1_PROBE} !== null", timeout=timeout)
     page.wait_for("document.querySelectorAll('.widget-slider').length >= 6", timeout=timeout)
-    time.sleep(0.5)
+    kernel_done(page)                                   # the cell has finished
 
 
 def move_a1_and_wait(page, a1_deg, timeout_ms=10000):

@@ -1,13 +1,16 @@
-"""The course as a student meets it: JupyterLab started exactly as `make lab` starts it, the chapters
-run in headless Chromium, the widgets clicked and dragged through the page, the robot's pixels
-measured in the 3D view.
+"""The course as a student meets it: JupyterLab started exactly as `make lab` starts it (its two
+steps: the working folder, then `jupyter lab` with make's flags), the chapters run in headless
+Chromium, the widgets clicked and dragged through the page, the robot's pixels measured in the 3D view.
 
-Each live check is also run with the page channel taken out of the widgets (kr5lib.viz.live
-patched in the kernel to leave it out), and must then see no movement: the checks can fail.
-One JupyterLab server and one Chromium serve the whole module.
+Each live check is also made in a fresh kernel with the page channel taken out of the widgets
+(kr5lib.viz.live patched in the kernel to leave it out), and must then see no movement: the checks
+can fail. One JupyterLab server and one Chromium serve the whole module; a chapter that a live check
+needs is run and saved once, as part of the lab run the git status test looks at, and stays open.
 """
 import base64
 import io
+import json
+import shlex
 import subprocess
 import time
 from pathlib import Path
@@ -22,27 +25,72 @@ ROOT = Path(__file__).resolve().parents[1]
 
 APP = "window.jupyterapp"
 NB = f"{APP}.shell.currentWidget"
+KERNEL = browser.KERNEL
 
 # Take the channel out of every widget the course builds (what PendantPanel.widget() did before).
 DROP_CHANNEL = ("import ipywidgets, kr5lib.viz as _viz\n"
                 "_viz.live = lambda *children, layout=None: ipywidgets.VBox(list(children))")
 
 
+class Lab:
+    """The module's lab: make lab's working folder, its server and one Chromium on it; what git saw
+    of the project before the working folder was made; the notebooks the lab has opened and saved."""
+
+    def __init__(self, work, server, page, before):
+        self.work, self.server, self.page, self.before = work, server, page, before
+        self.start = page.eval(f"{NB}.context.path")          # what the page opened first
+        self.seen = {}          # path -> (saved copy differs from the committed file, outputs saved or None)
+
+
 @pytest.fixture(scope="module")
-def lab():
+def lab(tmp_path_factory):
     if not browser.available():
         pytest.fail(f"{browser.CHROMIUM} is missing: install Debian's chromium (the browser checks need it)")
-    with browser.jupyterlab_server() as server:        # make lab's own command line, on a free port
+    work = tmp_path_factory.mktemp("lab") / "work"
+    lines = subprocess.run(["make", "-s", "-n", "-C", str(ROOT), "lab", f"PORT={browser.free_port()}", f"WORK={work}"],
+                           capture_output=True, text=True, check=True).stdout.splitlines()
+    prepare = next(l for l in lines if "kr5lib.lab" in l)
+    jupyter = next(l for l in lines if " lab " in l and "jupyter" in l)
+    assert f"--ServerApp.root_dir={work}" in jupyter, jupyter
+    before = _git_state()
+    subprocess.run(shlex.split(prepare), cwd=ROOT, check=True, capture_output=True, text=True)
+    argv = shlex.split(jupyter)
+    argv[0] = str(ROOT / argv[0])
+    with browser.jupyterlab_server(argv=argv) as server:
         with browser.chromium(server.url("/")) as page:
+            page.ws.settimeout(300)              # a page busy drawing answers late on a loaded machine
             browser.wait_for_notebook(page)
-            yield server, page
+            yield Lab(work, server, page, before)
 
 
 def open_notebook(page, path):
+    """Open path (or bring its tab to the front) and wait for its kernel to be idle."""
     page.eval(f"{APP}.commands.execute('docmanager:open', {{path: '{path}'}}).then(() => true)")
-    page.wait_for(f"{NB} && {NB}.context && {NB}.context.path === '{path}'", timeout=60)
+    try:
+        page.wait_for(f"{NB} && {NB}.context && {NB}.context.path === '{path}'", timeout=60)
+    except TimeoutError:
+        raise AssertionError(page.eval(f"""JSON.stringify({{current: {NB} && {NB}.context && {NB}.context.path,
+            tabs: Array.from({APP}.shell.widgets('main')).map(w => w.context ? w.context.path : w.id),
+            dialogs: Array.from(document.querySelectorAll('.jp-Dialog')).map(d => d.innerText)}})"""))
     page.wait_for(browser.KERNEL_READY, timeout=90)
-    page.wait_for(f"{NB}.sessionContext.session.kernel.status === 'idle'", timeout=90)
+    page.wait_for(f"{KERNEL}.status === 'idle'", timeout=90)
+
+
+def save(page):
+    page.eval(f"{APP}.commands.execute('docmanager:save').then(() => true)")
+    page.wait_for(f"!{NB}.context.model.dirty", timeout=60)
+
+
+def close_notebook(page):
+    """Shut the current notebook's kernel down and close its tab (saved first if it has changed
+    since it was opened, so that no dialog asks)."""
+    page.eval(f"""(async function(){{ var w = {NB}; await w.sessionContext.shutdown();
+        if (w.context.model.dirty) {{ await w.context.save(); }} w.close(); return true; }})()""")
+
+
+def errors_shown(page):
+    errors = page.eval(f"""Array.from({NB}.node.querySelectorAll('.jp-OutputArea-output[data-mime-type="application/vnd.jupyter.stderr"] pre, .jp-RenderedText[data-mime-type="application/vnd.jupyter.error"]')).map(e => e.textContent.slice(0, 400))""")
+    return [e for e in errors if "Error" in e]
 
 
 def run_all(page, timeout=240):
@@ -52,8 +100,33 @@ def run_all(page, timeout=240):
         for (var i = 0; i < cells.length; i++) {{ var m = cells[i].model;
             if (m.type === 'code' && m.sharedModel.source.trim() && !m.executionCount) {{ return false; }} }}
         return n.sessionContext.session.kernel.status === 'idle'; }})()""", timeout=timeout, every=0.5)
-    errors = page.eval(f"""Array.from({NB}.node.querySelectorAll('.jp-OutputArea-output[data-mime-type="application/vnd.jupyter.stderr"] pre, .jp-RenderedText[data-mime-type="application/vnd.jupyter.error"]')).map(e => e.textContent.slice(0, 400))""")
-    assert not [e for e in errors if "Error" in e], errors
+    assert not errors_shown(page), errors_shown(page)
+
+
+def visit(lab, path, run, keep=False):
+    """What a student's lab does to a notebook, once per notebook and module: open it, save it (the
+    copy must then hold what the committed file holds), with run also run it whole and save it (the
+    copy must then hold outputs). With keep its tab stays open with its kernel (a live check uses
+    them); a notebook visited before is only brought to the front then."""
+    import nbformat
+
+    page = lab.page
+    if path in lab.seen:
+        if keep:
+            open_notebook(page, path)
+        return
+    open_notebook(page, path)
+    save(page)
+    copy = lab.work / path
+    rewritten = nbformat.reads(copy.read_text(), 4) != nbformat.reads((ROOT / path).read_text(), 4)
+    outputs = None
+    if run:
+        run_all(page, timeout=600)
+        save(page)
+        outputs = any(c.get("outputs") for c in json.loads(copy.read_text())["cells"])
+    lab.seen[path] = (rewritten, outputs)
+    if not keep:
+        close_notebook(page)
 
 
 def wide_3d_outputs(page):
@@ -62,17 +135,29 @@ def wide_3d_outputs(page):
         .filter(e => e.querySelector('.kr5-view') && e.scrollWidth > e.clientWidth).length""")
 
 
-def restart_without_channel(page):
-    """A fresh kernel in which the widgets carry no channel; every output cleared."""
+def run_cell(page, index, timeout=120):
+    """Run the current notebook's cell at index alone and wait for its number."""
+    page.eval(f"""(async function(){{ var n = {NB}; n.content.deselectAll(); n.content.activeCellIndex = {index};
+        await {APP}.commands.execute('notebook:run-cell'); return true; }})()""")
+    page.wait_for(f"!!{NB}.content.widgets[{index}].model.executionCount && {KERNEL}.status === 'idle'", timeout=timeout)
+
+
+def cell_index(page, tag):
+    return page.eval(f"{NB}.content.widgets.findIndex(w => w.node.getAttribute('data-kr5-test') === '{tag}')")
+
+
+def control_run(page, index):
+    """The negative control's notebook: outputs cleared, a fresh kernel in which the widgets carry no
+    channel, and only the chapter's first code cell (its imports) and the widget's cell (at index) run."""
     page.eval(f"{APP}.commands.execute('notebook:clear-all-cell-outputs').then(() => true)")
-    page.eval(f"{NB}.sessionContext.session.kernel.restart().then(() => true)")
-    page.wait_for(browser.KERNEL_READY + f" && {NB}.sessionContext.session.kernel.status === 'idle'", timeout=90)
-    page.eval(f"{NB}.sessionContext.session.kernel.requestExecute({{code: {DROP_CHANNEL!r}}}).done.then(() => true)")
-
-
-def wait_idle(page, timeout=60):
-    time.sleep(0.3)
-    page.wait_for(f"{NB}.sessionContext.session.kernel.status === 'idle'", timeout=timeout)
+    page.eval(f"{KERNEL}.restart().then(() => true)")
+    page.wait_for(browser.KERNEL_READY + f" && {KERNEL}.status === 'idle'", timeout=90)
+    page.eval(f"{KERNEL}.requestExecute({{code: {DROP_CHANNEL!r}}}).done.then(() => true)")
+    first = page.eval(f"{NB}.content.widgets.findIndex(w => w.model.type === 'code' && w.model.sharedModel.source.trim())")
+    assert 0 <= first < index, (first, index)
+    for i in (first, index):
+        run_cell(page, i)
+    assert not errors_shown(page), errors_shown(page)
 
 
 CELL_WITH = """(function(){{ var cells = Array.from({nb}.node.querySelectorAll('.jp-Cell'));
@@ -86,16 +171,19 @@ def tag_cell(page, tag, test):
     page.wait_for(f"!!{NB}.node.querySelector('[data-kr5-test={tag}] .kr5-view [data-kr5=on]')", timeout=60)
 
 
+# a few frames for meshcat to draw (a view that comes into sight starts drawing on the next ones)
+FRAMES = "for (var i = 0; i < 4; i++) { await new Promise(function(r) { requestAnimationFrame(function() { r(); }); }); }"
+
+
 def view_pixels(page, tag, settle=True):
     """The 3D view of the tagged cell as an RGB array, its readout hidden (the robot only); with
     settle, the first shot that equals the one before (the view has drawn and stopped)."""
     q = f"{NB}.node.querySelector('[data-kr5-test={tag}] .kr5-view')"
 
     def shot():
-        rect = page.eval(f"""(function(){{ var v = {q}; v.scrollIntoView({{block: 'center'}});
+        rect = page.eval(f"""(async function(){{ var v = {q}; v.scrollIntoView({{block: 'center'}});
             var r = v.querySelector('.kr5-readout'); if (r) {{ r.style.visibility = 'hidden'; }}
-            var b = v.getBoundingClientRect(); return [b.x, b.y, b.width, b.height]; }})()""")
-        time.sleep(0.25)                        # a few frames for meshcat to draw
+            {FRAMES} var b = v.getBoundingClientRect(); return [b.x, b.y, b.width, b.height]; }})()""")
         png = page.call("Page.captureScreenshot", format="png", clip={
             "x": rect[0] + 2, "y": rect[1] + 24, "width": rect[2] - 4, "height": rect[3] - 28, "scale": 1})
         page.eval(f"(function(){{ var r = {q}.querySelector('.kr5-readout'); if (r) {{ r.style.visibility = ''; }} }})()")
@@ -104,7 +192,7 @@ def view_pixels(page, tag, settle=True):
     last = shot()
     if not settle:
         return last
-    for _ in range(20):
+    for _ in range(40):
         now = shot()
         if now.shape == last.shape and moved(now, last) == 0:
             return now
@@ -121,36 +209,40 @@ def readout(page, tag):
     return page.eval(f"(function(){{ var r = {NB}.node.querySelector('[data-kr5-test={tag}] .kr5-readout'); return r ? r.textContent : null; }})()")
 
 
-def click_button(page, tag, text, nth=0):
-    """Click a widget button of the tagged cell through the DOM (what a mouse click fires)."""
+def click_button(page, tag, text, nth=0, scroll=True):
+    """Click a widget button of the tagged cell through the DOM (what a mouse click fires); with
+    scroll, the button is brought into sight first (else the page stays where it is)."""
     assert page.eval(f"""(function(){{ var b = Array.from({NB}.node.querySelectorAll('[data-kr5-test={tag}] button'))
         .filter(function(b) {{ return b.textContent.trim() === {text!r}; }})[{nth}];
-        if (!b) {{ return false; }} b.scrollIntoView({{block: 'center'}}); b.click(); return true; }})()"""), text
+        if (!b) {{ return false; }} if ({'true' if scroll else 'false'}) {{ b.scrollIntoView({{block: 'center'}}); }}
+        b.click(); return true; }})()"""), text
 
 
-def pendant_checks(page):
+def pendant_checks(page, watch_s=15.0):
     """Jog A1 + three times, record, replay, all by clicking: (pixels moved by the jog, readout before
-    and after, largest change between shots during the replay)."""
+    and after, largest change between shots during the replay, seconds from the replay's click to
+    that change)."""
     tag_cell(page, "pendant", "c.querySelector('.kr5-view') && c.querySelector('.jupyter-widgets button')")
     before, text0 = view_pixels(page, "pendant"), readout(page, "pendant")
     for _ in range(3):
         click_button(page, "pendant", "+", 0)         # A1 + 10 deg each
-        wait_idle(page)
-    time.sleep(1.0)
+        browser.kernel_done(page)
     after, text1 = view_pixels(page, "pendant"), readout(page, "pendant")
     click_button(page, "pendant", "record point")
-    wait_idle(page)
-    click_button(page, "pendant", "replay")
-    # shots from the click on, until one differs from the one before it or from the first (or 15 s have
-    # passed): the animation starts when the page has the new keyframes, which on a busy machine takes a
-    # while, and on an idle one it can be over before the kernel is idle again
+    browser.kernel_done(page)
+    view_pixels(page, "pendant", settle=False)        # the view in sight, where its replay will play
+    click_button(page, "pendant", "replay", scroll=False)
+    # shots from the click on, until one differs from the one before it or from the first (or watch_s
+    # have passed): the animation starts when the page has the new keyframes, which on a busy machine
+    # takes a while, and on an idle one it can be over before the kernel is idle again
     first = prev = view_pixels(page, "pendant", settle=False)
     most, start = 0, time.monotonic()
-    while most <= 400 and time.monotonic() - start < 15.0:
+    while most <= 400 and time.monotonic() - start < watch_s:
         shot = view_pixels(page, "pendant", settle=False)
         most, prev = max(most, moved(prev, shot), moved(first, shot)), shot
-    wait_idle(page)
-    return moved(before, after), (text0, text1), most
+    took = time.monotonic() - start
+    browser.kernel_done(page)
+    return moved(before, after), (text0, text1), most, took
 
 
 def jog_slider_check(page):
@@ -167,16 +259,15 @@ def jog_slider_check(page):
         page.call("Input.dispatchMouseEvent", type="mouseMoved", x=x + dx, y=y, button="left", buttons=1)
         time.sleep(0.03)
     page.call("Input.dispatchMouseEvent", type="mouseReleased", x=x + 120, y=y, button="left", clickCount=1)
-    wait_idle(page)
-    time.sleep(1.0)
+    browser.kernel_done(page)
     value = page.eval(f"{NB}.node.querySelector('[data-kr5-test=jog] .widget-slider .widget-readout').textContent")
     return moved(before, view_pixels(page, "jog")), float(value)
 
 
 @pytest.mark.browser
 def test_make_lab_serves_the_project_and_starts_on_chapter_00(lab):
-    server, page = lab
-    assert page.eval(f"{NB}.context.path") == "notebooks/00_introduction.ipynb"      # the start page
+    server, page = lab.server, lab.page
+    assert lab.start == "notebooks/00_introduction.ipynb"      # the start page
     for path in ("notebooks/00_introduction.ipynb", "exercises/01_dh_parameters.ipynb"):
         model = server.api(f"contents/{path}")
         assert model["type"] == "notebook" and model["content"]["cells"], path
@@ -189,6 +280,7 @@ def test_make_lab_serves_the_project_and_starts_on_chapter_00(lab):
     double_click_at(page, ".jp-FileBrowser .jp-DirListing-item[title^='Name: exercises']")
     double_click_at(page, ".jp-FileBrowser .jp-DirListing-item[title^='Name: 01_dh_parameters.ipynb']")
     page.wait_for(f"{NB}.context.path === 'exercises/01_dh_parameters.ipynb'", timeout=60)
+    close_notebook(page)
 
 
 def _center(page, selector, timeout=30):
@@ -198,58 +290,58 @@ def _center(page, selector, timeout=30):
 
 
 def click_at(page, selector, count=1):
-    """A real mouse click (count=2: a double click) on the element, as the page receives it."""
+    """A real mouse click (count=2: a double click) on the element, as the page receives it (the
+    next click waits for its own element, which only the folder this one opens shows)."""
     x, y = _center(page, selector)
     page.call("Input.dispatchMouseEvent", type="mouseMoved", x=x, y=y)
     for n in range(1, count + 1):
         page.call("Input.dispatchMouseEvent", type="mousePressed", x=x, y=y, button="left", clickCount=n)
         page.call("Input.dispatchMouseEvent", type="mouseReleased", x=x, y=y, button="left", clickCount=n)
-    time.sleep(0.5)
 
 
 def double_click_at(page, selector):
     click_at(page, selector, count=2)
 
 
+CAPSTONE, JOG_CHAPTER, START = ("notebooks/11_capstone.ipynb", "notebooks/01_dh_parameters.ipynb",
+                                "notebooks/00_introduction.ipynb")
+
+
 @pytest.mark.browser
 def test_the_capstone_pendant_moves_its_robot_when_clicked_in_the_page(lab):
-    server, page = lab
-    open_notebook(page, "notebooks/11_capstone.ipynb")
-    run_all(page)
+    page = lab.page
+    visit(lab, CAPSTONE, run=True, keep=True)
     assert wide_3d_outputs(page) == 0
-    jog_px, (text0, text1), replay_px = pendant_checks(page)
+    jog_px, (text0, text1), replay_px, took = pendant_checks(page)
     assert jog_px > 400, f"A1 + 30 deg moved only {jog_px} pixels of the pendant's view"
     assert text0 != text1 and text1.startswith("X") and "S 'B" in text1 and "T 'B" in text1, (text0, text1)
     assert replay_px > 400, f"the replay did not animate the view ({replay_px} pixels changed)"
 
-    # the same clicks with the channel left out of the widget: the checks see nothing move
-    restart_without_channel(page)
-    run_all(page)
-    jog_px, (text0, text1), replay_px = pendant_checks(page)
+    # the same clicks with the channel left out of the widget: the checks see nothing move (the
+    # replay watched three times as long as it took above to start moving, at least 3 s)
+    control_run(page, cell_index(page, "pendant"))
+    jog_px, (text0, text1), replay_px, _ = pendant_checks(page, watch_s=min(15.0, max(3.0, 3 * took)))
     assert jog_px < 30 and text0 == text1 and replay_px < 30, (jog_px, text0, text1, replay_px)
 
 
 @pytest.mark.browser
 def test_a_jog_slider_of_chapter_01_moves_its_robot_when_dragged(lab):
-    server, page = lab
-    open_notebook(page, "notebooks/01_dh_parameters.ipynb")
-    run_all(page)
+    page = lab.page
+    visit(lab, JOG_CHAPTER, run=True, keep=True)
     assert wide_3d_outputs(page) == 0
     px, a1 = jog_slider_check(page)
     assert a1 > 5.0, f"the drag did not move the slider (A1 = {a1})"
     assert px > 400, f"A1 = {a1} deg moved only {px} pixels of the view"
 
-    restart_without_channel(page)
-    run_all(page)
+    control_run(page, cell_index(page, "jog"))
     px, a1 = jog_slider_check(page)
     assert a1 > 5.0 and px < 30, (a1, px)
 
 
 @pytest.mark.browser
 def test_the_lab_terminal_carries_no_warning_flood_and_3d_outputs_no_scrollbar(lab):
-    server, page = lab
-    open_notebook(page, "notebooks/00_introduction.ipynb")
-    run_all(page)
+    server, page = lab.server, lab.page
+    visit(lab, START, run=True, keep=True)
     # no 3D output is wider than its cell (no horizontal scrollbar)
     assert page.eval(f"{NB}.node.querySelectorAll('.kr5-view').length") >= 1 and wide_3d_outputs(page) == 0
     log = server.log()
@@ -360,62 +452,28 @@ def _git_state():
 
 
 # Every chapter and exercise is opened and saved (what a student's lab does to a file it opens); every
-# exercise and the chapters below (a 3D view, sympy, figures) are also run whole and saved. The other
-# chapters (3D views, animations and figures, up to minutes each in a software-rendered Chromium)
-# run under nbval and in the browser tests above; what the lab saves from them goes to the same
-# working folder as the rest, which is what this test holds.
+# exercise and the chapters the live checks above click in (00, a 3D view; 01, sympy, figures, views
+# and the jog sliders; 11, the pendant and the welding cell) are also run whole and saved, in the same
+# lab, once: a live check finds its chapter run (and runs it there itself when this test did not run
+# first). The other chapters (3D views, animations and figures, up to minutes each in a
+# software-rendered Chromium) run under nbval and in test_every_view.py; what the lab saves from them
+# goes to the same working folder as the rest, which is what this test holds.
 LAB_OPEN = [f"{folder}/{p.name}" for folder in ("exercises", "notebooks") for p in sorted((ROOT / folder).glob("*.ipynb"))]
-LAB_RUN = [p for p in LAB_OPEN if p.startswith("exercises/")] + [
-    f"notebooks/{n}" for n in ("00_introduction.ipynb", "03_inverse_kinematics_2r.ipynb", "06_trajectories.ipynb")]
-
-
-def save(page):
-    page.eval(f"{APP}.commands.execute('docmanager:save').then(() => true)")
-    page.wait_for(f"!{NB}.context.model.dirty", timeout=60)
+LIVE = (START, JOG_CHAPTER, CAPSTONE)
+LAB_RUN = [p for p in LAB_OPEN if p.startswith("exercises/")] + list(LIVE)
 
 
 @pytest.mark.browser
-def test_a_lab_run_of_every_chapter_and_exercise_leaves_git_status_clean(tmp_path):
+def test_a_lab_run_of_every_chapter_and_exercise_leaves_git_status_clean(lab):
     """make lab's own two steps (the working folder, then JupyterLab on it) in a real lab: every
     chapter and exercise opened and saved (the copy holds what the committed file holds: it
-    already carries the metadata the lab writes on open), the exercises and a set of chapters run and saved;
-    the project's files, as git sees them, are what they were, and the work is in the working folder."""
-    import json
-    import shlex
-
-    import nbformat
-
-    if not browser.available():
-        pytest.fail(f"{browser.CHROMIUM} is missing: install Debian's chromium (the browser checks need it)")
-    work = tmp_path / "work"
-    port = browser.free_port()
-    lines = subprocess.run(["make", "-s", "-n", "-C", str(ROOT), "lab", f"PORT={port}", f"WORK={work}"],
-                           capture_output=True, text=True, check=True).stdout.splitlines()
-    prepare = next(l for l in lines if "kr5lib.lab" in l)
-    jupyter = next(l for l in lines if " lab " in l and "jupyter" in l)
-    assert f"--ServerApp.root_dir={work}" in jupyter, jupyter
-    before = _git_state()
-    subprocess.run(shlex.split(prepare), cwd=ROOT, check=True, capture_output=True, text=True)
-    argv = shlex.split(jupyter)
-    argv[0] = str(ROOT / argv[0])
-    rewritten = []
-    with browser.jupyterlab_server(argv=argv) as server:
-        with browser.chromium(server.url("/")) as page:
-            page.ws.settimeout(300)              # a page busy drawing answers late on a loaded machine
-            browser.wait_for_notebook(page)
-            for path in LAB_OPEN:
-                open_notebook(page, path)
-                save(page)
-                if nbformat.reads((work / path).read_text(), 4) != nbformat.reads((ROOT / path).read_text(), 4):
-                    rewritten.append(path)
-                page.eval(f"{APP}.commands.execute('application:close-all').then(() => true)")
-            for path in LAB_RUN:
-                open_notebook(page, path)
-                run_all(page, timeout=600)
-                save(page)
-                page.eval(f"{APP}.commands.execute('application:close-all').then(() => true)")
+    already carries the metadata the lab writes on open), the exercises and the chapters of the live
+    checks run and saved; the project's files, as git sees them, are what they were, and the work
+    is in the working folder."""
+    for path in LAB_OPEN:
+        visit(lab, path, run=path in LAB_RUN, keep=path in LIVE)
+    rewritten = [p for p in LAB_OPEN if lab.seen[p][0]]
     assert rewritten == [], f"opened and saved in the lab, these differ from the committed files: {rewritten}"
-    assert _git_state() == before, "the lab run changed files of the project"
+    assert _git_state() == lab.before, "the lab run changed files of the project"
     for path in LAB_RUN:
-        saved = json.loads((work / path).read_text())
-        assert any(c.get("outputs") for c in saved["cells"]), f"{path}: the lab saved no outputs into the working copy"
+        assert lab.seen[path][1], f"{path}: the lab saved no outputs into the working copy"

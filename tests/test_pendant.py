@@ -1,6 +1,5 @@
 """The teach pendant of chapter 11, driven from Python: under nbval a widget's callbacks run only
 for the initial value, so its buttons are clicked here."""
-import time
 
 import numpy as np
 import pytest
@@ -236,14 +235,14 @@ def test_the_pendant_records_removes_and_refuses_through_the_page(tmp_path):
         page.wait_for("(kr5pen.status() || {text: 'wrist singularity'}).text.indexOf('wrist singularity') < 0")
         page.eval("kr5pen.click('+')")                                   # A1 + 10
         page.eval("kr5pen.type('PTP %', 40)")
-        time.sleep(1.0)
+        browser.kernel_done(page)                          # the typed value has reached the panel
         page.eval("kr5pen.click('record point')")
         st = status_shows("recorded P1: PTP at 40 %")
         assert st["color"] == "rgb(26, 127, 55)" and len(st["points"]) == 1   # green: done
         page.eval("kr5pen.click('+')")
         page.eval("kr5pen.choose('record as', 'LIN')")
         page.eval("kr5pen.type('LIN m/s', 0.3)")
-        time.sleep(1.0)
+        browser.kernel_done(page)                          # the typed value has reached the panel
         page.eval("kr5pen.click('record point')")
         st = status_shows("recorded P2: LIN at 0.3 m/s")
         assert [p.split(" [")[0] + " at " + p.split(" at ")[-1] for p in st["points"]] == ["PTP at 40 %", "LIN at 0.3 m/s"]
@@ -251,7 +250,7 @@ def test_the_pendant_records_removes_and_refuses_through_the_page(tmp_path):
         assert len(status_shows("removed P2")["points"]) == 1
         page.eval("kr5pen.choose('record as', 'PTP')")
         page.eval("kr5pen.type('PTP %', 0.1)")
-        time.sleep(1.0)
+        browser.kernel_done(page)                          # the typed value has reached the panel
         page.eval("kr5pen.click('record point')")
         st = status_shows("not recorded: P2 (PTP): speed 0.1 % is outside 1..100 %")
         assert st["color"] == "rgb(187, 0, 0)" and len(st["points"]) == 1   # red: refused, nothing added
