@@ -39,6 +39,7 @@ class Lab:
     def __init__(self, work, server, page, before):
         self.work, self.server, self.page, self.before = work, server, page, before
         self.start = page.eval(f"{NB}.context.path")          # what the page opened first
+        self.kernel = page.eval(f"{KERNEL}.id")                 # the start page's kernel
         self.seen = {}          # path -> (saved copy differs from the committed file, outputs saved or None)
 
 
@@ -63,9 +64,11 @@ def lab(tmp_path_factory):
             yield Lab(work, server, page, before)
 
 
-def open_notebook(page, path):
-    """Open path (or bring its tab to the front) and wait for its kernel to be idle."""
-    page.eval(f"{APP}.commands.execute('docmanager:open', {{path: '{path}'}}).then(() => true)")
+def open_notebook(page, path, kernel=None):
+    """Open path (or bring its tab to the front) and wait for its kernel to be idle; with kernel (an
+    id), a new tab of path is given that running kernel instead of one of its own."""
+    with_kernel = f", kernel: {{id: '{kernel}'}}" if kernel else ""
+    page.eval(f"{APP}.commands.execute('docmanager:open', {{path: '{path}'{with_kernel}}}).then(() => true)")
     try:
         page.wait_for(f"{NB} && {NB}.context && {NB}.context.path === '{path}'", timeout=60)
     except TimeoutError:
@@ -81,10 +84,10 @@ def save(page):
     page.wait_for(f"!{NB}.context.model.dirty", timeout=60)
 
 
-def close_notebook(page):
-    """Shut the current notebook's kernel down and close its tab (saved first if it has changed
-    since it was opened, so that no dialog asks)."""
-    page.eval(f"""(async function(){{ var w = {NB}; await w.sessionContext.shutdown();
+def close_notebook(page, shutdown=True):
+    """Close the current notebook's tab (saved first if it has changed since it was opened, so that
+    no dialog asks), with shutdown also shutting its kernel down."""
+    page.eval(f"""(async function(){{ var w = {NB}; if ({'true' if shutdown else 'false'}) {{ await w.sessionContext.shutdown(); }}
         if (w.context.model.dirty) {{ await w.context.save(); }} w.close(); return true; }})()""")
 
 
@@ -106,8 +109,10 @@ def run_all(page, timeout=240):
 def visit(lab, path, run, keep=False):
     """What a student's lab does to a notebook, once per notebook and module: open it, save it (the
     copy must then hold what the committed file holds), with run also run it whole and save it (the
-    copy must then hold outputs). With keep its tab stays open with its kernel (a live check uses
-    them); a notebook visited before is only brought to the front then."""
+    copy must then hold outputs). A notebook that is not run is given the start page's kernel
+    (what the lab writes on open comes from the python3 kernel it connects to, which that kernel is:
+    no kernel started and shut down for it). With keep its tab stays open with its kernel (a live
+    check uses them); a notebook visited before is only brought to the front then."""
     import nbformat
 
     page = lab.page
@@ -115,7 +120,7 @@ def visit(lab, path, run, keep=False):
         if keep:
             open_notebook(page, path)
         return
-    open_notebook(page, path)
+    open_notebook(page, path, kernel=None if run else lab.kernel)
     save(page)
     copy = lab.work / path
     rewritten = nbformat.reads(copy.read_text(), 4) != nbformat.reads((ROOT / path).read_text(), 4)
@@ -126,7 +131,7 @@ def visit(lab, path, run, keep=False):
         outputs = any(c.get("outputs") for c in json.loads(copy.read_text())["cells"])
     lab.seen[path] = (rewritten, outputs)
     if not keep:
-        close_notebook(page)
+        close_notebook(page, shutdown=run)
 
 
 def wide_3d_outputs(page):
@@ -220,8 +225,8 @@ def click_button(page, tag, text, nth=0, scroll=True):
 
 def pendant_checks(page, watch_s=15.0):
     """Jog A1 + three times, record, replay, all by clicking: (pixels moved by the jog, readout before
-    and after, largest change between shots during the replay, seconds from the replay's click to
-    that change)."""
+    and after, largest change between shots during the replay, seconds from the kernel's answer to
+    the replay's click to that change)."""
     tag_cell(page, "pendant", "c.querySelector('.kr5-view') && c.querySelector('.jupyter-widgets button')")
     before, text0 = view_pixels(page, "pendant"), readout(page, "pendant")
     for _ in range(3):
@@ -232,15 +237,23 @@ def pendant_checks(page, watch_s=15.0):
     browser.kernel_done(page)
     view_pixels(page, "pendant", settle=False)        # the view in sight, where its replay will play
     click_button(page, "pendant", "replay", scroll=False)
-    # shots from the click on, until one differs from the one before it or from the first (or watch_s
-    # have passed): the animation starts when the page has the new keyframes, which on a busy machine
-    # takes a while, and on an idle one it can be over before the kernel is idle again
+    # shots from the click on, until one differs from the one before it or from the first, or watch_s
+    # have passed since the kernel answered the click: the animation starts when the page has the new
+    # keyframes, which on a busy machine takes a while, and on an idle one it can be over before the
+    # kernel is idle again
+    page.eval(f"window.kr5answered = false; {KERNEL}.requestExecute({{code: '', silent: true, store_history: false}})"
+              ".done.then(function() { window.kr5answered = true; }); true")
     first = prev = view_pixels(page, "pendant", settle=False)
-    most, start = 0, time.monotonic()
-    while most <= 400 and time.monotonic() - start < watch_s:
+    most, start, answered = 0, time.monotonic(), None
+    while most <= 400:
+        if answered is None and page.eval("window.kr5answered"):
+            answered = time.monotonic()
+        if answered is not None and time.monotonic() - answered > watch_s:
+            break
+        assert time.monotonic() - start < 300, "the kernel did not answer the replay's click in 300 s"
         shot = view_pixels(page, "pendant", settle=False)
         most, prev = max(most, moved(prev, shot), moved(first, shot)), shot
-    took = time.monotonic() - start
+    took = max(0.0, time.monotonic() - (answered or start))        # from the kernel's answer to the change
     browser.kernel_done(page)
     return moved(before, after), (text0, text1), most, took
 
@@ -318,7 +331,7 @@ def test_the_capstone_pendant_moves_its_robot_when_clicked_in_the_page(lab):
     assert replay_px > 400, f"the replay did not animate the view ({replay_px} pixels changed)"
 
     # the same clicks with the channel left out of the widget: the checks see nothing move (the
-    # replay watched three times as long as it took above to start moving, at least 3 s)
+    # replay watched, once the kernel has answered, three times as long as it took above to show, at least 3 s)
     control_run(page, cell_index(page, "pendant"))
     jog_px, (text0, text1), replay_px, _ = pendant_checks(page, watch_s=min(15.0, max(3.0, 3 * took)))
     assert jog_px < 30 and text0 == text1 and replay_px < 30, (jog_px, text0, text1, replay_px)
