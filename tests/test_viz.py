@@ -292,7 +292,7 @@ def page(tmp_path_factory):
             + f"<script>{push}</script></body></html>")
     path = out / "page.html"
     path.write_text(html, encoding="utf-8")
-    png = browser.screenshot(path, out / "page.png", width=PAGE_W, height=PANE * len(order), timeout_s=300)
+    png = browser.screenshot(path, out / "page.png", width=PAGE_W, height=PANE * len(order), budget_ms=3000, timeout_s=300)
     crops = {}
     for k, name in enumerate(order):
         crops[name] = out / f"{name}.png"
