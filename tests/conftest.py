@@ -169,7 +169,7 @@ def pytest_collection_modifyitems(items):
 # a hub, a site build, nbval over the exercises -- are set up once, on one worker), except the tests
 # below, each a unit of its own so that both workers take them; the units go to whichever worker is
 # free, in the order above (xdist's own order would put the modules with the most tests first).
-SEPARATE = ("tests/test_notebooks.py::", "tests/test_every_view.py::", "tests/test_lab.py::test_a_lab_run_of_every_chapter")
+SEPARATE = ("tests/test_notebooks.py::", "tests/test_every_view.py::")
 
 
 @pytest.hookimpl(optionalhook=True)          # a hook of xdist's: a run without xdist (-p no:xdist) has none
