@@ -32,6 +32,11 @@ FLAGS = [
     "--disable-background-networking", "--disable-component-update", "--disable-sync",
     "--no-first-run", "--hide-scrollbars", "--mute-audio",
 ]
+# JupyterLab's page composited in software rather than through SwiftShader's GL: a chapter run in the
+# lab took about half the CPU (4.9-5.5 s against 8.8-9.4 s for chapter 07, and 0.1-0.4 against 1.3-1.5 s
+# for 5 s of an idle notebook). A page of 3D views alone goes the other way (each WebGL frame read back
+# into the software compositor), so the screenshots and the site's pages keep the GL compositor.
+LAB_FLAGS = [*FLAGS, "--disable-gpu-compositing"]
 
 
 def available():
@@ -239,7 +244,7 @@ def chromium(url, width=1200, height=900):
     chrome = None
     try:
         dbg_port = free_port()
-        chrome = subprocess.Popen([CHROMIUM, *FLAGS, f"--user-data-dir={profile}",
+        chrome = subprocess.Popen([CHROMIUM, *LAB_FLAGS, f"--user-data-dir={profile}",
                                    f"--remote-debugging-port={dbg_port}", f"--window-size={width},{height}", url],
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                   env=dict(os.environ, HOME=profile))

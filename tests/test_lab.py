@@ -464,23 +464,24 @@ def _git_state():
     return status, files
 
 
-# Every chapter and exercise is opened and saved (what a student's lab does to a file it opens); every
-# exercise and the chapters the live checks above click in (00, a 3D view; 01, sympy, figures, views
-# and the jog sliders; 11, the pendant and the welding cell) are also run whole and saved, in the same
-# lab, once: a live check finds its chapter run (and runs it there itself when this test did not run
-# first). The other chapters (3D views, animations and figures, up to minutes each in a
-# software-rendered Chromium) run under nbval and in test_every_view.py; what the lab saves from them
-# goes to the same working folder as the rest, which is what this test holds.
+# Every chapter and exercise is opened and saved (what a student's lab does to a file it opens); three
+# exercises (01, the first; 07, the one with a 3D view; 11, the capstone's program) and the chapters the
+# live checks above click in (00, a 3D view; 01, sympy, figures, views and the jog sliders; 11, the
+# pendant and the welding cell) are also run whole and saved, in the same lab, once: a live check finds
+# its chapter run (and runs it there itself when this test did not run first). Every exercise and
+# chapter runs under nbval (test_exercises.py, test_notebooks.py) and every chapter's page in
+# test_every_view.py; the other exercises' checks show in the lab as these three's do, and what the lab
+# saves of any of them goes to the same working folder, which is what this test holds.
 LAB_OPEN = [f"{folder}/{p.name}" for folder in ("exercises", "notebooks") for p in sorted((ROOT / folder).glob("*.ipynb"))]
 LIVE = (START, JOG_CHAPTER, CAPSTONE)
-LAB_RUN = [p for p in LAB_OPEN if p.startswith("exercises/")] + list(LIVE)
+LAB_RUN = [f"exercises/{n}.ipynb" for n in ("01_dh_parameters", "07_kinematic_simulation", "11_capstone")] + list(LIVE)
 
 
 @pytest.mark.browser
 def test_a_lab_run_of_every_chapter_and_exercise_leaves_git_status_clean(lab):
     """make lab's own two steps (the working folder, then JupyterLab on it) in a real lab: every
     chapter and exercise opened and saved (the copy holds what the committed file holds: it
-    already carries the metadata the lab writes on open), the exercises and the chapters of the live
+    already carries the metadata the lab writes on open), three exercises and the chapters of the live
     checks run and saved; the project's files, as git sees them, are what they were, and the work
     is in the working folder."""
     for path in LAB_OPEN:

@@ -33,10 +33,7 @@ import browser as browser_helpers  # tests/browser.py (the fixture below is name
 from nbenv import notebook_env
 
 ROOT = Path(__file__).resolve().parents[1]
-CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
-FLAGS = ["--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--no-first-run", "--hide-scrollbars", "--mute-audio"]
+CHROMIUM, FLAGS = browser_helpers.CHROMIUM, browser_helpers.FLAGS     # one set of flags for every browser check
 PAGES = ["00_introduction"]        # every chapter's views and formulas: tests/test_every_view.py
 
 pytestmark = pytest.mark.browser
