@@ -25,6 +25,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from kr5lib.page import _die_with_parent as die_with_parent   # a browser or server of a test dies with the test
+
 CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
 
 FLAGS = [
@@ -64,7 +66,7 @@ def screenshot(page, out_png=None, width=900, height=600, budget_ms=8000, timeou
         cmd = [CHROMIUM, *FLAGS, f"--user-data-dir={profile}", f"--window-size={width},{height}",
                f"--virtual-time-budget={budget_ms}", f"--screenshot={out_png}", url]
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s,
-                              env=dict(os.environ, HOME=profile))
+                              env=dict(os.environ, HOME=profile), preexec_fn=die_with_parent)
         if not out_png.is_file():
             raise RuntimeError(f"chromium wrote no screenshot of {url} (exit {proc.returncode}):\n"
                                f"{proc.stderr[-3000:]}")
@@ -171,7 +173,7 @@ class LabServer:
         self.log_path = self.work / "lab.log"
         self._log = open(self.log_path, "w")
         self.proc = subprocess.Popen([*argv, f"--IdentityProvider.token={token}", "--LabApp.expose_app_in_browser=True"],
-                                     env=env, stdout=self._log, stderr=subprocess.STDOUT)
+                                     env=env, stdout=self._log, stderr=subprocess.STDOUT, preexec_fn=die_with_parent)
         deadline = time.monotonic() + 90
         while True:
             try:
@@ -247,7 +249,7 @@ def chromium(url, width=1200, height=900):
         chrome = subprocess.Popen([CHROMIUM, *LAB_FLAGS, f"--user-data-dir={profile}",
                                    f"--remote-debugging-port={dbg_port}", f"--window-size={width},{height}", url],
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                  env=dict(os.environ, HOME=profile))
+                                  env=dict(os.environ, HOME=profile), preexec_fn=die_with_parent)
         yield DevTools(dbg_port)
     finally:
         if chrome is not None:
