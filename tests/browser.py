@@ -270,13 +270,14 @@ KERNEL_READY = ("!!(window.jupyterapp && window.jupyterapp.shell.currentWidget"
 
 
 KERNEL = "window.jupyterapp.shell.currentWidget.sessionContext.session.kernel"
+# An empty request to the current notebook's kernel: answered after everything the page sent it before
+# (the clicks', drags' and typed values' messages), and the idle that ends it comes after their outputs.
+EMPTY_REQUEST = f"{KERNEL}.requestExecute({{code: '', silent: true, store_history: false}})"
 
 
 def kernel_done(page):
-    """Wait until the current notebook's kernel has handled everything the page sent it before (the
-    clicks', drags' and typed values' messages): an empty request is answered after them, and the
-    idle that ends it comes after their outputs."""
-    page.eval(f"{KERNEL}.requestExecute({{code: '', silent: true, store_history: false}}).done.then(() => true)")
+    """Wait until the current notebook's kernel has handled everything the page sent it before."""
+    page.eval(f"{EMPTY_REQUEST}.done.then(() => true)")
 
 
 def wait_for_notebook(page, timeout=90):

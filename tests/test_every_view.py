@@ -71,9 +71,8 @@ def open_page(page, url, timeout_s=300):
 # The k-th view's viewer, once it has drawn its scene and nothing is left to draw: true; false before.
 # Every animation playing on the page is paused (meshcat's own pause). meshcat draws once when it is
 # made, before the view's commands: a second frame is the scene's; a view draws only in sight. The
-# shot waits for
-# a frame of the page, which an animation drawing every frame of a heavy scene in software delays
-# by seconds; that an animation plays in sight is tests/test_site.py's check.
+# shot waits for a frame of the page, which an animation drawing every frame of a heavy scene in
+# software delays by seconds; that an animation plays in sight is tests/test_site.py's check.
 _DRAWN = """(function(k){ var pane = document.querySelectorAll('.kr5-view')[k].firstElementChild, ok = false;
     Object.keys(window.kr5viewers || {}).forEach(function(id){ window.kr5viewers[id].panes.forEach(function(p){
         if (p.viewer.animator.playing) { p.viewer.animator.pause(); }     // this view's and its neighbours' in sight

@@ -241,8 +241,7 @@ def pendant_checks(page, watch_s=15.0):
     # have passed since the kernel answered the click: the animation starts when the page has the new
     # keyframes, which on a busy machine takes a while, and on an idle one it can be over before the
     # kernel is idle again
-    page.eval(f"window.kr5answered = false; {KERNEL}.requestExecute({{code: '', silent: true, store_history: false}})"
-              ".done.then(function() { window.kr5answered = true; }); true")
+    page.eval(f"window.kr5answered = false; {browser.EMPTY_REQUEST}.done.then(function() {{ window.kr5answered = true; }}); true")
     first = prev = view_pixels(page, "pendant", settle=False)
     most, start, answered = 0, time.monotonic(), None
     while most <= 400:
