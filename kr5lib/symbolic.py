@@ -127,17 +127,21 @@ def planar_2r_dynamics():
     p1 = sp.Matrix([r1 * sp.cos(f1), r1 * sp.sin(f1)])
     p2 = sp.Matrix([l1 * sp.cos(f1) + r2 * sp.cos(f1 + f2), l1 * sp.sin(f1) + r2 * sp.sin(f1 + f2)])
     v1, v2 = p1.diff(t), p2.diff(t)
-    T = (m1 * v1.dot(v1) + I1 * f1.diff(t) ** 2 + m2 * v2.dot(v2) + I2 * (f1.diff(t) + f2.diff(t)) ** 2) / 2
+
+    def speed_squared(v):
+        # |v|^2 with sin^2 + cos^2 and the angle-difference identity folded: what is left has
+        # cos(theta2) and no other trigonometry, so the derivatives below need no simplifying
+        return sp.expand(sp.trigsimp(sp.expand(v.dot(v))))
+
+    T = (m1 * speed_squared(v1) + I1 * f1.diff(t) ** 2 + m2 * speed_squared(v2)
+         + I2 * (f1.diff(t) + f2.diff(t)) ** 2) / 2
     V = grav * (m1 * p1[1] + m2 * p2[1])
     L = T - V
-    tau = []
-    for f in (f1, f2):
-        tau.append(sp.diff(sp.diff(L, f.diff(t)), t) - sp.diff(L, f))
     # back from functions of time to plain symbols (the second derivatives first)
     subs = [(f1.diff(t, 2), qdd[0]), (f2.diff(t, 2), qdd[1]), (f1.diff(t), qd[0]), (f2.diff(t), qd[1]),
             (f1, q[0]), (f2, q[1])]
-    tau = sp.Matrix([sp.expand(sp.trigsimp(sp.expand(e.subs(subs)))) for e in tau])
-    L = sp.simplify(L.subs(subs))
+    tau = sp.Matrix([sp.expand((sp.diff(sp.diff(L, f.diff(t)), t) - sp.diff(L, f)).subs(subs)) for f in (f1, f2)])
+    L = L.subs(subs)
     M = tau.jacobian(qdd).applyfunc(sp.simplify)
     g = tau.subs({qd[0]: 0, qd[1]: 0, qdd[0]: 0, qdd[1]: 0}).applyfunc(sp.simplify)
     c = (tau - M * sp.Matrix(qdd) - g).applyfunc(sp.simplify)
