@@ -201,13 +201,13 @@ def _e6pos(real=None, swap=False):
     return f
 
 
-def _step_count(rounding=lambda x: math.floor(x + 0.5), floor1=True, most=lambda T: math.floor(T / 0.012 + 1e-9)):
+def _step_count(rounding=lambda x: np.floor(x + 0.5), floor1=True, most=lambda T: math.floor(T / 0.012 + 1e-9)):
     def f(axis, dq, T, bound):
         vmax = kuka.VMAX[axis]
         for N in range(2, int(most(T)) + 1):
             ends = np.abs(dq) / T * (1 - np.cos(2 * np.pi * np.arange(N + 1) / N))
             mid = np.abs(dq) / T * (1 - np.cos(2 * np.pi * (np.arange(1, N + 1) - 0.5) / N))
-            pct = np.array([rounding(100 * m / vmax) for m in mid], float)
+            pct = np.asarray(rounding(100 * mid / vmax), float)      # whole percents, rounded element by element
             pct = np.maximum(1, pct) if floor1 else pct
             gap = np.maximum(np.abs(pct * vmax / 100 - ends[:-1]), np.abs(pct * vmax / 100 - ends[1:]))
             if 100 * gap.max() / (2 * abs(dq) / T) <= bound:

@@ -8,6 +8,7 @@ INT), ``verify.via_point_blend``, ``verify.cycloid_error`` on replayed programs,
 >>> lookup("09.blend").points
 2
 """
+import functools
 import math
 
 import numpy as np
@@ -120,6 +121,19 @@ def step_error_pct(axis, dq_deg, duration_s, steps):
     return float(100.0 * gap.max() / (2.0 * abs(dq_deg) / duration_s))
 
 
+@functools.lru_cache(maxsize=256)
+def fewest_steps(axis, dq_deg, duration_s, bound_pct):
+    """The fewest steps N (2 <= N <= :func:`most_steps`) whose :func:`step_error_pct` stays within
+    bound_pct, or None. Each N is a whole C_PTP staircase worked out step by step, so the answer to a
+    case is kept (a class graded in one run asks the same cases of every notebook).
+
+    >>> fewest_steps(2, 60.0, 3.0, 10.0) == next(n for n in range(2, 251) if step_error_pct(2, 60.0, 3.0, n) <= 10.0)
+    True
+    """
+    return next((n for n in range(2, most_steps(duration_s) + 1)
+                 if step_error_pct(axis, dq_deg, duration_s, n) <= bound_pct), None)
+
+
 def most_steps(duration_s):
     """The most steps N whose moves last at least one 12 ms interpolation cycle: N <= T / 0.012."""
     return int(math.floor(duration_s / replay.IPO_CYCLE_S + 1e-9))
@@ -140,7 +154,7 @@ def _check_step_count(answer):
                round(float(rng.uniform(3, 25)), 1)) for j in rng.integers(0, 6, 2)]
     for axis, dq, T, bound in cases:
         call = f"step_count(axis={axis}, dq_deg={dq:g}, T={T:g}, bound_pct={bound:g})"
-        want = next((n for n in range(2, most_steps(T) + 1) if step_error_pct(axis, dq, T, n) <= bound), None)
+        want = fewest_steps(axis, dq, T, bound)
         got = answer(axis, dq, T, bound)
         if want is None:
             if got is not None:
