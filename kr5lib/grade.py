@@ -113,7 +113,8 @@ class Library:
 
     def __init__(self, package_dir: Path = _PACKAGE_DIR):
         self.dir = package_dir
-        self.files = _package_files(package_dir)
+        self.stamps: dict = {}
+        self.files = _package_files(package_dir, self.stamps)
         self.cache = {p: hashlib.sha256(p.read_bytes()).hexdigest()
                       for p in package_dir.rglob("__pycache__/*") if p.is_file()}
         self.lock = threading.Lock()
@@ -122,20 +123,23 @@ class Library:
         self.running: dict[str, list[str]] = {}
         self._compiled: Path | None = None
         _preload()
+        self.bytecode = _bytecode(package_dir, self.files, self.stamps)
         self.chapters = sorted({t.chapter for t in core._TASKS.values() if not t.chapter.startswith("9")})
 
     def copy_to(self, lib: Path) -> None:
-        _write_library(lib, self.files, self.dir)
+        _write_library(lib, self.files, self.dir, self.bytecode, self.stamps)
 
     def compiled(self) -> Path:
         """One copy of these bytes, compiled, for every sandboxed process of a run: each binds it
-        read-only at its own ``lib`` (none can change it), and none compiles kr5lib again."""
+        read-only at its own ``lib`` (none can change it), and none compiles kr5lib again. The byte
+        code is the one the grader itself runs (:func:`_bytecode`); only a module without it is
+        compiled here."""
         with self.lock:
             if self._compiled is None:
                 import compileall
                 d = Path(tempfile.mkdtemp(prefix=_tmp_prefix("lib")))
-                _write_library(d, self.files, self.dir)
-                compileall.compile_dir(str(d / "kr5lib"), quiet=2)
+                _write_library(d, self.files, self.dir, self.bytecode, self.stamps)
+                compileall.compile_dir(str(d / "kr5lib"), quiet=2)       # skips a module whose byte code is current
                 for q in [d, *d.rglob("*")]:
                     if not q.is_symlink():
                         q.chmod(0o755 if q.is_dir() else 0o644)
@@ -200,18 +204,67 @@ class Library:
         return sorted(set(changed))
 
 
-def _package_files(package_dir: Path = _PACKAGE_DIR) -> dict:
-    """kr5lib's files (relative path: bytes), without compiled ones."""
-    return {p.relative_to(package_dir).as_posix(): p.read_bytes()
-            for p in sorted(package_dir.rglob("*")) if p.is_file() and "__pycache__" not in p.parts}
+def _package_files(package_dir: Path = _PACKAGE_DIR, stamps: dict | None = None) -> dict:
+    """kr5lib's files (relative path: bytes), without compiled ones; ``stamps`` gets each one's
+    modification time (ns) and size as they were when its bytes were read."""
+    files = {}
+    for p in sorted(package_dir.rglob("*")):
+        if p.is_file() and "__pycache__" not in p.parts:
+            rel = p.relative_to(package_dir).as_posix()
+            with open(p, "rb") as f:
+                files[rel] = f.read()
+                if stamps is not None:
+                    st = os.fstat(f.fileno())
+                    stamps[rel] = (st.st_mtime_ns, st.st_size)
+    return files
 
 
-def _write_library(lib: Path, files: dict, package_dir: Path = _PACKAGE_DIR) -> None:
-    """A copy of kr5lib in ``lib/kr5lib`` (from ``files``), and the meshes beside it."""
+def _bytecode(package_dir: Path, files: dict, stamps: dict) -> dict:
+    """The byte code Python keeps in kr5lib's ``__pycache__`` for the sources in ``files``, each only
+    where Python itself would take it for those very bytes (this interpreter's magic number, and the
+    modification time and size the source had when it was read): {relative path of the .pyc: bytes}.
+
+    It is what the grader's own process runs (its imports took it, or wrote it, by the same rule):
+    a kernel's copy of kr5lib gets it instead of compiling every module again (a third of a second
+    of CPU per run)."""
+    import importlib.util
+    import struct
+    out = {}
+    for rel, data in files.items():
+        if not rel.endswith(".py") or rel not in stamps:
+            continue
+        mtime_ns, size = stamps[rel]
+        if size != len(data):
+            continue
+        cached = Path(importlib.util.cache_from_source(str(package_dir / rel)))
+        try:
+            pyc = cached.read_bytes()
+        except OSError:
+            continue
+        header = importlib.util.MAGIC_NUMBER + struct.pack("<III", 0, (mtime_ns // 10**9) & 0xFFFFFFFF,
+                                                           size & 0xFFFFFFFF)
+        if pyc[:16] == header:
+            out[cached.relative_to(package_dir).as_posix()] = pyc
+    return out
+
+
+def _write_library(lib: Path, files: dict, package_dir: Path = _PACKAGE_DIR, bytecode: dict | None = None,
+                   stamps: dict | None = None) -> None:
+    """A copy of kr5lib in ``lib/kr5lib`` (from ``files``), and the meshes beside it; with
+    ``bytecode`` (see :func:`_bytecode`) its compiled files too, each source with the modification
+    time of ``stamps`` that its byte code was made for."""
     for rel, data in files.items():
         target = lib / "kr5lib" / rel
         target.parent.mkdir(parents=True, exist_ok=True)
         target.write_bytes(data)
+    for rel, data in (bytecode or {}).items():
+        target = lib / "kr5lib" / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(data)
+    if bytecode:
+        for rel, (mtime_ns, _) in (stamps or {}).items():
+            if rel in files and rel.endswith(".py"):
+                os.utime(lib / "kr5lib" / rel, ns=(mtime_ns, mtime_ns))
     meshes = package_dir.parent / "meshes"
     if meshes.is_dir():
         (lib / "meshes").symlink_to(meshes, target_is_directory=True)
