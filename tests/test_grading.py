@@ -292,21 +292,41 @@ def test_the_wrist_centre_along_z_gets_the_flange_hint():
 
 CH07 = "07_kinematic_simulation.ipynb"
 CH07_MAX = sum(t.points for t in core.tasks_of("07"))
+# the troubles are played on chapter 01, whose notebook runs in a tenth of a second (chapter 07's
+# builds a 3D view and the welding cell: a second and a half of CPU per kernel); the grade
+# command handles every chapter alike, and one solution of chapter 07 is graded beside them
+CH01 = "01_dh_parameters.ipynb"
+CH01_MAX = sum(t.points for t in core.tasks_of("01"))
 
 
-def _solution_with(replace=None, insert=None):
-    """Solution 07 with the cells defining some functions replaced, and cells inserted before the first check."""
-    nb = nbformat.read(ROOT / "solutions" / CH07, as_version=4)
+def _solution_with(replace=None, insert=None, chapter=CH01):
+    """A solution with the cells defining some functions replaced, and cells inserted before the first check."""
+    nb = nbformat.read(ROOT / "solutions" / chapter, as_version=4)
     for name, src in (replace or {}).items():
         cell = next(c for c in nb.cells if c.cell_type == "code" and f"def {name}(" in c.source)
-        cell.source = src
+        cell.source = src(cell.source) if callable(src) else src
     if insert:
         first = next(i for i, c in enumerate(nb.cells) if "grading.check(" in c.source)
         nb.cells[first:first] = [new_code_cell(src) for src in insert]
     return nb
 
 
-SOLVED_TRACE = "def tcp_trace(axes):\n    return kuka.forward(np.asarray(axes, dtype=float))[..., :3]\n"
+#: chain_forward written without dh_transform (which the notebook "hangs" makes hang)
+ALONE_CHAIN = """def chain_forward(thetas, table):
+    T = np.eye(4)
+    for th, (b, a, al) in zip(thetas, table):
+        ct, st, ca, sa = np.cos(th), np.sin(th), np.cos(al), np.sin(al)
+        T = T @ np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st],
+                          [0.0, sa, ca, b], [0.0, 0.0, 0.0, 1.0]])
+    return T
+"""
+
+
+def _slowed(source):
+    """The solution's cell, its function made to spend 0.6 s of CPU time before it answers (rightly)."""
+    return source + ("\nimport time\n_solved = two_r_position\ndef two_r_position(*args):\n"
+                     "    t0 = time.process_time()\n    while time.process_time() - t0 < 0.6:\n        pass\n"
+                     "    return _solved(*args)\n")
 
 
 @pytest.fixture(scope="module")
@@ -319,31 +339,32 @@ def graded():
         nbs = {
             "full": _solution_with(),
             "hangs": _solution_with({
-                "tcp_trace": "def tcp_trace(axes):\n    while True:\n        try:\n            pass\n"
-                             "        except:\n            pass\n",
-                "path_length": "def path_length(points):\n    while True:\n        pass\n"}),
-            "dies": _solution_with({"first_range_violation": "def first_range_violation(t, axes):\n"
-                                                             "    import os\n    os._exit(3)\n"}),
-            "slow": _solution_with({"tcp_trace": "import time\n" + SOLVED_TRACE.replace(
-                "    return", "    t0 = time.process_time()\n    while time.process_time() - t0 < 0.6:\n"
-                             "        pass\n    return")}),
+                "dh_transform": "def dh_transform(theta, b, a, alpha):\n    while True:\n        try:\n"
+                                "            pass\n        except:\n            pass\n",
+                "chain_forward": ALONE_CHAIN,
+                "two_r_position": "def two_r_position(theta1, theta2, l1, l2):\n    while True:\n        pass\n"}),
+            "dies": _solution_with({"chain_forward": "def chain_forward(thetas, table):\n"
+                                                     "    import os\n    os._exit(3)\n"}),
+            "slow": _solution_with({"two_r_position": _slowed}),
             "cell_spins": _solution_with(insert=["while True:\n    pass"]),
-            "syntax": _solution_with({"path_length": "def path_length(points):\n    return sum(\n"}),
-            "none": _solution_with({"peak_speed_percent": "def peak_speed_percent(t, axes):\n"
-                                                          "    qd = np.gradient(axes, t, axis=0)\n"}),
+            "syntax": _solution_with({"two_r_position": "def two_r_position(theta1, theta2, l1, l2):\n"
+                                                        "    return sum(\n"}),
+            "none": _solution_with({"chain_forward": "def chain_forward(thetas, table):\n    T = np.eye(4)\n"}),
         }
         paths = {}
         for name, nb in nbs.items():
-            paths[name] = d / f"{name}_{CH07}"
+            paths[name] = d / f"{name}_{CH01}"
             nbformat.write(nb, paths[name])
-        paths["mislabelled"] = d / "dave_08_krl_generation.ipynb"
-        shutil.copy(ROOT / "solutions" / CH07, paths["mislabelled"])
-        paths["not_json"] = d / f"erin_{CH07}"
+        paths["mislabelled"] = d / "dave_02_forward_kinematics.ipynb"
+        shutil.copy(ROOT / "solutions" / CH01, paths["mislabelled"])
+        paths["not_json"] = d / f"erin_{CH01}"
         paths["not_json"].write_text("{ this is not a notebook")
         for who, src in (("ann", "solutions"), ("ben", "exercises")):
             (d / who).mkdir()
-            paths[who] = d / who / CH07
-            shutil.copy(ROOT / src / CH07, paths[who])
+            paths[who] = d / who / CH01
+            shutil.copy(ROOT / src / CH01, paths[who])
+        paths["heavy"] = d / f"gus_{CH07}"
+        shutil.copy(ROOT / "solutions" / CH07, paths["heavy"])
         proc = subprocess.run(
             [sys.executable, "-m", "kr5lib.grade", "--json", "--jobs", "2", "--task-time", "1", "--cell-time", "4",
              "--csv", str(tmp / "grades.csv"), "--save-executed", str(tmp / "ran"), *map(str, paths.values())],
@@ -384,71 +405,82 @@ def test_grade_shows_progress_on_stderr_and_no_warning_per_kernel(graded):
 
 def test_grade_gives_full_marks_to_the_solution(graded):
     r = graded[1]["full"]
-    assert r["score"] == r["max"] == CH07_MAX and r["reason"] is None and r["errors"] == []
-    assert r["student"] == "full" and r["chapter"] == "07"
+    assert r["score"] == r["max"] == CH01_MAX and r["reason"] is None and r["errors"] == []
+    assert r["student"] == "full" and r["chapter"] == "01"
+
+
+def test_grade_gives_full_marks_to_the_solution_of_a_chapter_with_a_3d_view_and_the_cell(graded):
+    r = graded[1]["heavy"]
+    assert r["score"] == r["max"] == CH07_MAX and r["reason"] is None and r["errors"] == [], r
+    assert r["student"] == "gus" and r["chapter"] == "07"
 
 
 def test_a_hung_task_costs_only_that_task(graded):
     r = graded[1]["hangs"]
     st = _status(r)
-    assert r["score"] == CH07_MAX - _points("07.tcp_trace", "07.path_length"), st
-    for tid in ("07.tcp_trace", "07.path_length"):
+    assert r["score"] == CH01_MAX - _points("01.dh_transform", "01.two_r_position"), st
+    for tid in ("01.dh_transform", "01.two_r_position"):       # the first ignores the interrupt
         points, status, message = st[tid]
         assert points == 0 and "too slow" in message and "limit is 1 s" in message
-    assert st["07.first_range_violation"][0] == _points("07.first_range_violation") > 0
-    assert st["07.peak_speed_percent"][0] == _points("07.peak_speed_percent") > 0
+    assert st["01.chain_forward"][0] == _points("01.chain_forward") > 0     # in the restarted kernel
 
 
 def test_a_dead_kernel_costs_no_task_that_passed(graded):
     r = graded[1]["dies"]
     st = _status(r)
-    assert st["07.first_range_violation"][0] == 0 and "died" in st["07.first_range_violation"][2]
-    assert r["score"] == CH07_MAX - _points("07.first_range_violation"), st
+    assert st["01.chain_forward"][0] == 0 and "died" in st["01.chain_forward"][2]
+    assert st["01.two_r_position"][0] == _points("01.two_r_position") > 0   # in the restarted kernel
+    assert r["score"] == CH01_MAX - _points("01.chain_forward"), st
 
 
 def test_a_slow_correct_answer_is_told_it_was_too_slow_and_the_limit(graded):
-    points, status, message = _status(graded[1]["slow"])["07.tcp_trace"]
+    st = _status(graded[1]["slow"])
+    points, status, message = st["01.two_r_position"]
     assert points == 0 and "too slow" in message and "1 s" in message and "loop forever" not in message
+    assert graded[1]["slow"]["score"] == CH01_MAX - _points("01.two_r_position"), st
 
 
 def test_a_cell_that_spins_is_interrupted_and_the_rest_still_counts(graded):
     r = graded[1]["cell_spins"]
-    assert r["score"] == CH07_MAX, _status(r)
+    assert r["score"] == CH01_MAX, _status(r)
     assert [e["ename"] for e in r["errors"]] == ["TimeoutError"]
 
 
 def test_a_syntax_error_is_reported_as_one_with_its_line(graded):
     r = graded[1]["syntax"]
-    points, status, message = _status(r)["07.path_length"]
+    points, status, message = _status(r)["01.two_r_position"]
     assert points == 0 and "syntax error" in message and "line 2" in message, message
-    assert r["score"] == CH07_MAX - _points("07.path_length")
+    assert r["score"] == CH01_MAX - _points("01.two_r_position")
 
 
 def test_none_is_reported_as_returned_none(graded):
-    points, status, message = _status(graded[1]["none"])["07.peak_speed_percent"]
+    points, status, message = _status(graded[1]["none"])["01.chain_forward"]
     assert points == 0 and "returned None" in message, message
 
 
 def test_a_mislabelled_notebook_is_graded_as_its_own_chapter_and_flagged(graded):
     r = graded[1]["mislabelled"]
-    assert r["chapter"] == "07" and r["score"] == r["max"] == CH07_MAX
-    assert any("mislabelled" in n and "08" in n for n in r["notes"])
+    assert r["chapter"] == "01" and r["score"] == r["max"] == CH01_MAX
+    assert any("mislabelled" in n and "02" in n for n in r["notes"])
 
 
 def test_the_gradebook_holds_one_row_per_notebook_with_the_right_numbers(graded):
     _, by_name, rows, _, paths = graded
     assert len(rows) == len(paths)
     by_file = {row["file"]: row for row in rows}
-    task_ids = [t.id for t in core.tasks_of("07")]
-    assert list(rows[0])[:6] == ["file", "student", "chapter", "score", "max", "note"] and list(rows[0])[6:] == task_ids
-    lost = {"full": (), "hangs": ("07.tcp_trace", "07.path_length"), "dies": ("07.first_range_violation",),
-            "syntax": ("07.path_length",), "ann": (), "ben": tuple(task_ids)}
+    task_ids = [t.id for t in core.tasks_of("01")]
+    columns = task_ids + [t.id for t in core.tasks_of("07")]      # every chapter's tasks, in order
+    assert list(rows[0])[:6] == ["file", "student", "chapter", "score", "max", "note"] and list(rows[0])[6:] == columns
+    lost = {"full": (), "hangs": ("01.dh_transform", "01.two_r_position"), "dies": ("01.chain_forward",),
+            "syntax": ("01.two_r_position",), "ann": (), "ben": tuple(task_ids)}
     for name, zero in lost.items():
         row = by_file[str(paths[name])]
         points = [0 if t in zero else core.lookup(t).points for t in task_ids]
-        assert (int(row["score"]), int(row["max"])) == (sum(points), CH07_MAX), (name, row)
+        assert (int(row["score"]), int(row["max"])) == (sum(points), CH01_MAX), (name, row)
         assert [int(row[t]) for t in task_ids] == points, (name, row)
-        assert row["chapter"] == "07"
+        assert row["chapter"] == "01" and all(row[t] == "" for t in columns if t not in task_ids), (name, row)
+    heavy = by_file[str(paths["heavy"])]
+    assert [heavy[t] for t in columns] == [""] * len(task_ids) + [str(t.points) for t in core.tasks_of("07")]
     assert by_file[str(paths["ann"])]["student"] == "ann" and by_file[str(paths["full"])]["student"] == "full"
     assert "mislabelled" in by_file[str(paths["mislabelled"])]["note"]
     assert by_file[str(paths["not_json"])]["score"] == "0" and "cannot read" in by_file[str(paths["not_json"])]["note"]
@@ -464,15 +496,15 @@ def test_executed_copies_of_same_named_notebooks_do_not_overwrite_each_other(gra
 
 
 def test_grade_prints_a_table_without_json(tmp_path):
-    nb = _solution_with({"path_length": "def path_length(points):\n    return 0.0\n"})
-    path = tmp_path / "frank_07.ipynb"
+    nb = _solution_with({"two_r_position": "def two_r_position(theta1, theta2, l1, l2):\n    return 0.0, 0.0\n"})
+    path = tmp_path / "frank_01.ipynb"
     nbformat.write(nb, path)
     proc = subprocess.run([sys.executable, "-m", "kr5lib.grade", str(path)],
                           capture_output=True, text=True, timeout=120, env=notebook_env(tmp_path / "state"), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     out = proc.stdout
-    assert f"frank_07.ipynb (frank, chapter 07): {CH07_MAX - _points('07.path_length')} / {CH07_MAX} points" in out
-    assert "07.path_length" in out and "not yet" in out
+    assert f"frank_01.ipynb (frank, chapter 01): {CH01_MAX - _points('01.two_r_position')} / {CH01_MAX} points" in out
+    assert "01.two_r_position" in out and "not yet" in out
     assert "should be" not in out            # a graded message does not give the expected value away
 
 
