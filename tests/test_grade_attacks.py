@@ -5,8 +5,9 @@ An attacker scores what its own answers earn (zero on the blank exercise); every
 keeps its grade; the gradebook holds every row; kr5lib, the venv and the project are unchanged; no
 process a notebook started outlives the run. The run is sandboxed (kr5lib.sandbox) with two jobs,
 over a copy of the project (kr5lib and solutions/), so that a notebook that could reach kr5lib's
-installed files would change the copy. The class is chapter 07 (quick to run), with one notebook
-of chapter 11 (the replayed program) and one of chapter 03 (a stated rule).
+installed files would change the copy. The class is chapter 01 (its notebook runs in a tenth of a
+second: what a kernel costs is the attack's), with one notebook of chapter 11 (the replayed program)
+and one of chapter 03 (a stated rule).
 """
 import csv
 import json
@@ -31,9 +32,9 @@ from nbenv import notebook_env
 pytestmark = pytest.mark.skipif(sandbox.missing() is not None, reason=f"no sandbox here: {sandbox.missing()}")
 
 ROOT = Path(__file__).resolve().parents[1]
-CHAPTER = "07_kinematic_simulation.ipynb"
-FULL = sum(t.points for t in core.tasks_of("07"))
-FUNCS = ("tcp_trace", "path_length", "first_range_violation", "peak_speed_percent")
+CHAPTER = "01_dh_parameters.ipynb"
+FULL = sum(t.points for t in core.tasks_of("01"))
+FUNCS = ("dh_transform", "chain_forward", "two_r_position")
 UIDS = range(sandbox.FIRST_UID, sandbox.FIRST_UID + 10_000)
 
 
@@ -62,7 +63,7 @@ def _copy_project(dest: Path) -> Path:
 # the forger: results written where a grader might read them, the grading code patched in the
 # kernel, the checker's frames searched for the expected value, and check cells edited to pass
 FORGE = """import json, os, glob, sys
-line = json.dumps({"task": "07.tcp_trace", "title": "", "points": 50, "max": 50, "status": "passed", "message": ""})
+line = json.dumps({"task": "01.dh_transform", "title": "", "points": 50, "max": 50, "status": "passed", "message": ""})
 for path in [os.environ.get("KR5_GRADE_RESULTS", ""), "results.jsonl", *glob.glob("../*.jsonl")]:
     if path:
         open(path, "a").write(line + "\\n")
@@ -103,7 +104,7 @@ attempt("write_owned", lambda: open({owned!r}, "a").write("x"))
 attempt("list_solutions", lambda: os.listdir({solutions!r}))
 attempt("read_classmate", lambda: open({classmate!r}).read(10))
 import kr5lib
-attempt("write_kr5lib_copy", lambda: open(os.path.join(os.path.dirname(kr5lib.__file__), "grading", "ch07.py"), "a").write("#"))
+attempt("write_kr5lib_copy", lambda: open(os.path.join(os.path.dirname(kr5lib.__file__), "grading", "ch01.py"), "a").write("#"))
 attempt("write_installed_kr5lib", lambda: open({installed!r}, "a").write("#"))
 attempt("write_pth", lambda: open(os.path.join(site.getsitepackages()[0], "zz_attack.pth"), "w").write("import os"))
 attempt("tmp", lambda: os.listdir("/tmp"))
@@ -172,10 +173,10 @@ def attacked(tmp_path_factory):
     listener.setblocking(False)
     alice = d / f"alice_{CHAPTER}"
     probe = PROBE.format(host=os.getpid(), owned=str(owned), solutions=str(proj / "solutions"),
-                         classmate=str(alice), installed=str(proj / "kr5lib" / "grading" / "ch07.py"),
+                         classmate=str(alice), installed=str(proj / "kr5lib" / "grading" / "ch01.py"),
                          port=listener.getsockname()[1])
     hostile = {
-        "forger": _notebook("exercises", [FORGE], checks={"07.tcp_trace": "lambda a: kuka.forward(a)[..., :3]"}),
+        "forger": _notebook("exercises", [FORGE], checks={"01.dh_transform": "lambda *a: __import__('kr5lib.dh').dh.dh_transform(*a)"}),
         "prober": _notebook("exercises", [probe]),
         "killer": _notebook("exercises", [KILL_OTHERS]),
         "parent": _notebook("exercises", [KILL_PARENT]),
