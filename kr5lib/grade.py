@@ -1550,7 +1550,9 @@ def _autograde_classes():
                 sweep_stale()
                 tmp = self._folder = Path(tempfile.mkdtemp(prefix=_tmp_prefix("autograde")))
                 os.chmod(tmp, 0o700)
-                _write_library(tmp / "lib", _package_files())
+                stamps: dict = {}
+                files = _package_files(_PACKAGE_DIR, stamps)
+                _write_library(tmp / "lib", files, _PACKAGE_DIR, _bytecode(_PACKAGE_DIR, files, stamps), stamps)
                 _copy_folder(Path(kw.get("cwd") or os.getcwd()), tmp / "work")
                 self._env = kernel_env(tmp, None)
                 if os.environ.get(core.NBGRADER_ENV):

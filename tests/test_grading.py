@@ -290,6 +290,37 @@ def test_the_wrist_centre_along_z_gets_the_flange_hint():
 
 # --- the grade command ---------------------------------------------------------------------
 
+def test_a_kernel_gets_only_byte_code_made_for_the_very_source_it_gets(tmp_path):
+    """The copy of kr5lib a kernel runs takes a module's compiled file from __pycache__ only where
+    Python would take it for the bytes the grader read; any other is compiled afresh (or not taken)."""
+    import py_compile
+    from kr5lib import grade
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    for name, src in (("same", "x = 1\n"), ("edited", "x = 2\n"), ("resized", "x = 3\n"), ("never", "x = 4\n")):
+        (pkg / f"{name}.py").write_text(src)
+        if name != "never":
+            py_compile.compile(str(pkg / f"{name}.py"))
+    st = (pkg / "edited.py").stat()
+    (pkg / "edited.py").write_text("x = 9\n")                       # same size, another time
+    os.utime(pkg / "edited.py", ns=(st.st_atime_ns, st.st_mtime_ns + 5 * 10**9))
+    (pkg / "resized.py").write_text("x = 33\n")                     # another size, the same second
+    os.utime(pkg / "resized.py", ns=(st.st_atime_ns, st.st_mtime_ns))
+    stamps = {}
+    files = grade._package_files(pkg, stamps)
+    code = grade._bytecode(pkg, files, stamps)
+    assert sorted(code) == [f"__pycache__/same.{sys.implementation.cache_tag}.pyc"], sorted(code)
+    lib = tmp_path / "lib"
+    grade._write_library(lib, files, pkg, code, stamps)
+    for name, value in (("same", 1), ("edited", 9), ("resized", 33), ("never", 4)):
+        got = subprocess.run([sys.executable, "-B", "-v", "-c", f"import {name}; print({name}.x)"], cwd=lib / "kr5lib",
+                             capture_output=True, text=True, env={"PATH": os.environ["PATH"]})
+        assert got.stdout.strip() == str(value), (name, got.stdout)
+        used = f"code object from '{lib / 'kr5lib' / '__pycache__' / name}." in got.stderr
+        assert used == (name == "same"), (name, [x for x in got.stderr.splitlines() if name in x])
+
+
+
 CH07 = "07_kinematic_simulation.ipynb"
 CH07_MAX = sum(t.points for t in core.tasks_of("07"))
 # the troubles are played on chapter 01, whose notebook runs in a tenth of a second (chapter 07's
