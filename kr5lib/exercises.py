@@ -134,8 +134,6 @@ def make_exercise(nb, where: str = "<notebook>"):
     """A copy of the solution ``nb`` as nbgrader releases it: answers stubbed out, no outputs,
     locked cells undeletable and uneditable, nbgrader's checksums (``nb`` carries nbgrader's
     metadata, :func:`nbgrader_metadata`; a cell without it is left unmarked)."""
-    from nbgrader.utils import compute_checksum      # nbgrader's own rule, so that its autograde agrees
-
     ex = copy.deepcopy(nb)
     for i, cell in enumerate(ex.cells, start=1):
         if cell.cell_type == "code":
@@ -152,6 +150,9 @@ def make_exercise(nb, where: str = "<notebook>"):
         cell.metadata["deletable"] = False
         if not meta.get("solution"):
             cell.metadata["editable"] = False
+        # nbgrader's own rule, so that its autograde agrees (imported here, at its first use: the
+        # import takes 1.5 s of CPU, which a solution stopped on a bad block never needs)
+        from nbgrader.utils import compute_checksum
         meta["checksum"] = compute_checksum(cell)
         meta["cell_type"] = cell.cell_type
     return ex

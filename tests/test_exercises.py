@@ -97,8 +97,11 @@ def test_a_bad_solution_stops_the_generator_before_it_writes_anything(tmp_path):
     with pytest.raises(exercises.ExerciseError, match=r"02_bad.ipynb, cell 1, line 2"):
         exercises.generate(src, dst)
     assert not dst.exists() or not list(dst.iterdir())
+    # the command, on the bad solution alone (it stops there before it needs nbgrader, 1.5 s to import)
+    (src / "01_good.ipynb").unlink()
     proc = subprocess.run([sys.executable, "-m", "kr5lib.exercises", str(src), str(dst)], capture_output=True, text=True)
     assert proc.returncode == 2 and "02_bad.ipynb, cell 1, line 2" in proc.stderr
+    assert not dst.exists() or not list(dst.iterdir())
 
 
 def test_the_command_line_check_fails_when_an_exercise_is_out_of_date(tmp_path, capsys):

@@ -285,13 +285,13 @@ def test_kr5lib_grade_puts_its_points_into_nbgraders_gradebook(course):
     assert _score(root, "mallory") != _score(root, "mallory", "gradebook-kr5.db")   # autograde's was forged
 
 
-def test_gradebook_import_names_what_it_cannot_place(tmp_path, monkeypatch):
+def test_gradebook_import_names_what_it_cannot_place(course, tmp_path):
     from kr5lib import grade
-    from nbgrader.api import Gradebook
-    monkeypatch.setenv("PATH", os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
+    # a copy of the course's gradebook, which has no student zoe (a new one would start nbgrader's
+    # alembic command, 3 s of CPU)
+    assert (course[0] / "gradebook.db").exists(), course[1]["autograde"].stderr[-3000:]
+    shutil.copy(course[0] / "gradebook.db", tmp_path / "gb.db")
     url = f"sqlite:///{tmp_path / 'gb.db'}"
-    with Gradebook(url):
-        pass
     r = {"notebook": str(tmp_path / "submitted" / "zoe" / "ps" / f"{CHAPTER}.ipynb"), "reason": None,
          "tasks": [{"task": "01.dh_transform", "points": 2}]}
     loose = dict(r, notebook=str(tmp_path / f"zoe_{CHAPTER}"))
