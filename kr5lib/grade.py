@@ -770,6 +770,8 @@ class Kernel:
                                      "traceback": [str(x)[:2000] for x in content.get("traceback", [])[:50]]}
                     reply = kind == "display_data" and wire.MIME in (content.get("data") or {})
                     size = _size(content)
+                    if kind == "stream" and _tells_output_failed(str(content.get("text", ""))):
+                        run.cut = True      # the kernel's own report of it came back as the cell's stderr
                     if reply or (kept + size <= MAX_OUTPUT_CHARS and len(run.outputs) < 200):
                         run.outputs.append(out)
                         kept += 0 if reply else size
@@ -831,7 +833,7 @@ class Kernel:
             self._log_seen = size
         except OSError:
             return False
-        return b"MemoryError" in new and b"iostream" in new
+        return _tells_output_failed(new.decode("utf-8", "replace"))
 
     def kill(self) -> None:
         """Stop the kernel, its process group and session, and every process it started."""
@@ -932,6 +934,12 @@ class Kernel:
         with _KERNEL_LOCK:
             _KERNEL_PIDS.discard(self.pid)
         self.pid = self.inner = None
+
+
+def _tells_output_failed(text: str) -> bool:
+    """Whether a kernel's report (its log, or its stderr while a cell ran: which one takes it
+    depends on when the kernel's output thread failed) says that output could not be packed."""
+    return "MemoryError" in text and "iostream" in text
 
 
 def _sandboxed(argv: list, tmp: Path, slot, limits, lib: Path | None = None) -> list:

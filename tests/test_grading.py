@@ -342,6 +342,13 @@ def _solution_with(replace=None, insert=None, chapter=CH01):
     return nb
 
 
+#: what a kernel's output thread reports when a message is too large for it to pack, here on the
+#: cell's stderr (where the report lands when the thread fails while the cell runs)
+OUTPUT_THREAD_FAILED = """import sys
+sys.stderr.write('Traceback (most recent call last):\\n  File "ipykernel/iostream.py", line 739, in _flush\\n'
+                 '    self.session.send(\\nMemoryError\\n')
+"""
+
 #: chain_forward written without dh_transform (which the notebook "hangs" makes hang)
 ALONE_CHAIN = """def chain_forward(thetas, table):
     T = np.eye(4)
@@ -380,7 +387,8 @@ def graded():
             "cell_spins": _solution_with(insert=["while True:\n    pass"]),
             "syntax": _solution_with({"two_r_position": "def two_r_position(theta1, theta2, l1, l2):\n"
                                                         "    return sum(\n"}),
-            "none": _solution_with({"chain_forward": "def chain_forward(thetas, table):\n    T = np.eye(4)\n"}),
+            "none": _solution_with({"chain_forward": "def chain_forward(thetas, table):\n    T = np.eye(4)\n"},
+                                   insert=[OUTPUT_THREAD_FAILED]),
         }
         paths = {}
         for name, nb in nbs.items():
@@ -487,6 +495,13 @@ def test_a_syntax_error_is_reported_as_one_with_its_line(graded):
 def test_none_is_reported_as_returned_none(graded):
     points, status, message = _status(graded[1]["none"])["01.chain_forward"]
     assert points == 0 and "returned None" in message, message
+
+
+def test_output_the_kernel_could_not_send_is_noted_when_its_report_comes_back_as_stderr(graded):
+    r = graded[1]["none"]
+    first = next(i for i, c in enumerate(_solution_with().cells) if "grading.check(" in c.source)
+    assert any(n.startswith("output cut") and f"cell(s) {first + 1} " in n for n in r["notes"]), r["notes"]
+    assert not any(n.startswith("output cut") for n in graded[1]["full"]["notes"]), graded[1]["full"]["notes"]
 
 
 def test_a_mislabelled_notebook_is_graded_as_its_own_chapter_and_flagged(graded):
