@@ -404,8 +404,10 @@ def graded():
             shutil.copy(ROOT / src / CH01, paths[who])
         paths["heavy"] = d / f"gus_{CH07}"
         shutil.copy(ROOT / "solutions" / CH07, paths["heavy"])
+        # a cell may use 2 s of CPU: what the spinning cell burns; the heaviest notebook here, solution
+        # 07, runs to full marks with 1 s
         proc = subprocess.run(
-            [sys.executable, "-m", "kr5lib.grade", "--json", "--jobs", "2", "--task-time", "1", "--cell-time", "4",
+            [sys.executable, "-m", "kr5lib.grade", "--json", "--jobs", "2", "--task-time", "1", "--cell-time", "2",
              "--csv", str(tmp / "grades.csv"), "--save-executed", str(tmp / "ran"), *map(str, paths.values())],
             capture_output=True, text=True, timeout=300, env=notebook_env(tmp / "state"), cwd=tmp)
         by_name = {}
