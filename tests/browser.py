@@ -33,12 +33,12 @@ FLAGS = [
     "--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
     "--disable-background-networking", "--disable-component-update", "--disable-sync",
     "--no-first-run", "--hide-scrollbars", "--mute-audio",
+    # the page composited in software rather than through SwiftShader's GL: a page of five 3D views
+    # drawn once cost its GPU process 2.2 s of CPU against 10.9 s; a chapter's page 6.6 s against 14.6
+    # s to load; JupyterLab about half (chapter 07 run in the lab, 4.9-5.5 s against 8.8-9.4 s)
+    "--disable-gpu-compositing",
 ]
-# JupyterLab's page composited in software rather than through SwiftShader's GL: a chapter run in the
-# lab took about half the CPU (4.9-5.5 s against 8.8-9.4 s for chapter 07, and 0.1-0.4 against 1.3-1.5 s
-# for 5 s of an idle notebook). A page of 3D views alone goes the other way (each WebGL frame read back
-# into the software compositor), so the screenshots and the site's pages keep the GL compositor.
-LAB_FLAGS = [*FLAGS, "--disable-gpu-compositing"]
+LAB_FLAGS = FLAGS       # JupyterLab's page: the same flags
 
 
 def available():

@@ -22,7 +22,7 @@ import pytest
 from PIL import Image
 
 from conftest import CHAPTERS, executed_notebook
-from test_site import Page, serve, untypeset
+from test_site import Page, canvas_image, serve, untypeset, wait_drawn
 
 ROOT = Path(__file__).resolve().parents[1]
 MIN_DRAWN_PX = 300
@@ -68,24 +68,6 @@ def open_page(page, url, timeout_s=300):
         time.sleep(0.1)
 
 
-# The k-th view's viewer, once it has drawn its scene and nothing is left to draw: true; false before.
-# Every animation playing on the page is paused (meshcat's own pause). meshcat draws once when it is
-# made, before the view's commands: a second frame is the scene's; a view draws only in sight. The
-# shot waits for a frame of the page, which an animation drawing every frame of a heavy scene in
-# software delays by seconds; that an animation plays in sight is tests/test_site.py's check.
-_DRAWN = """(function(k){ var pane = document.querySelectorAll('.kr5-view')[k].firstElementChild, ok = false;
-    Object.keys(window.kr5viewers || {}).forEach(function(id){ window.kr5viewers[id].panes.forEach(function(p){
-        if (p.viewer.animator.playing) { p.viewer.animator.pause(); }     // this view's and its neighbours' in sight
-        if (p.pane === pane) { ok = !p.viewer.needs_render && p.viewer.renderer.info.render.frame >= 2; } }); });
-    return ok; })(%d)"""
-
-
-def wait_drawn(page, k, timeout_s=30):
-    deadline = time.monotonic() + timeout_s
-    while not page.evaluate(_DRAWN % k) and time.monotonic() < deadline:
-        time.sleep(0.05)
-
-
 def drawn_pixels(img):
     a = np.asarray(img).astype(int)
     return int(((a.max(axis=-1) - a.min(axis=-1)) > 60).sum())
@@ -127,15 +109,14 @@ def test_every_3d_output_of_the_chapter_draws_and_every_formula_is_typeset(chapt
             if not (v["on"] and v["canvases"]):
                 blank.append(f"{where}: {v['canvases']} canvases, viewer started: {v['on']}")
                 continue
-            # in the window (a view is shorter than it): a shot of the visible part only, which
-            # spares Chromium laying out and drawing the whole page of viewers for each shot
-            at = page.evaluate(f"""(function(){{ var v = document.querySelectorAll('.kr5-view')[{v['k']}];
-                v.scrollIntoView({{block: 'center'}}); var r = v.getBoundingClientRect();
-                return {{x: r.left + window.scrollX, y: r.top + window.scrollY}}; }})()""")
+            # in sight, drawn (every animation on the page paused: that an animation plays in sight is
+            # tests/test_site.py's check), and its canvas read as its viewer draws it
+            page.evaluate(f"document.querySelectorAll('.kr5-view')[{v['k']}].scrollIntoView({{block: 'center'}})")
             wait_drawn(page, v["k"])     # (a view that never draws is found blank below)
-            data = page.call("Page.captureScreenshot", format="png", captureBeyondViewport=False,
-                             clip={"x": at["x"], "y": at["y"], "width": v["w"], "height": v["h"], "scale": 1})["data"]
-            img = Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB")
+            img, wrong = canvas_image(page, v["k"])
+            if img is None or wrong:
+                blank.append(f"{where}: {'; '.join(wrong)}")
+                continue
             img.save(tmp_path / f"view{v['k']}.png")
             if drawn_pixels(img) < MIN_DRAWN_PX:
                 blank.append(f"{where}: draws only background ({drawn_pixels(img)} coloured px)")
@@ -144,6 +125,6 @@ def test_every_3d_output_of_the_chapter_draws_and_every_formula_is_typeset(chapt
     ids = [v["id"] for v in found]
     twice = sorted({i for i in ids if ids.count(i) > 1})
     assert not blank and not twice, (f"blank 3D outputs: {blank}; element ids in the page twice: {twice}; "
-                                     f"screenshots in {tmp_path}")
+                                     f"what the canvases drew in {tmp_path}")
     assert formulas["n"] > 0 and formulas["raw"] == [] and formulas["errors"] == 0, f"{chapter}: {formulas}"
     assert page.problems() == [], f"{chapter}: {page.problems()}"

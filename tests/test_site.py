@@ -73,10 +73,10 @@ def site():
 class Page:
     """One headless Chromium with one page, driven through the DevTools protocol."""
 
-    def __init__(self, width=1100, height=900):
+    def __init__(self, width=1100, height=900, flags=FLAGS):
         self.profile = tempfile.mkdtemp(prefix="kr5-chromium-")
         self.proc = subprocess.Popen(
-            [CHROMIUM, *FLAGS, f"--user-data-dir={self.profile}", f"--window-size={width},{height}",
+            [CHROMIUM, *flags, f"--user-data-dir={self.profile}", f"--window-size={width},{height}",
              "--remote-debugging-port=0", "about:blank"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
             env=dict(os.environ, HOME=self.profile), preexec_fn=browser_helpers.die_with_parent)
@@ -304,17 +304,79 @@ def test_every_3d_view_renders_the_robot_without_a_kernel(site, browser, name, t
     assert browser.problems() == [], f"{name}: {browser.problems()}"
 
 
-# The k-th view's viewer on the page: frames it has drawn (three.js counts them), its animation's time
-# (the furthest of its clips) and whether it plays.
-_VIEWER_STATE = """(function(k){
+# The k-th view's viewer on the page (null until it has started): the frames it has drawn (three.js
+# counts them), whether a frame is due (needs_render), its animation's time (the furthest of its clips),
+# its length, whether it plays and the time meshcat last showed it at (at its length once it has played
+# to its end). With pause=true every animation playing on the page is paused first (meshcat's own
+# pause): a page waits for frames of its views, and an animation drawing every frame of a heavy scene
+# in software delays them by seconds. With to_end=s, the view's animation, if it plays, is taken to s
+# seconds before its end (meshcat's seek), from where it plays to its end by itself.
+_VIEWER_STATE = """(function(k, pause, to_end){
+    var pane = document.querySelectorAll('.kr5-view')[k].firstElementChild, found = null;
+    Object.keys(window.kr5viewers || {}).forEach(function(id){ window.kr5viewers[id].panes.forEach(function(p){
+        if (pause && p.viewer.animator.playing) { p.viewer.animator.pause(); }
+        if (p.pane === pane) { found = p.viewer; } }); });
+    if (!found) { return null; }
+    var a = found.animator;
+    if (to_end !== null && a.playing && a.time < a.duration - to_end) { a.seek(a.duration - to_end); }
+    return {frames: found.renderer.info.render.frame, due: !!found.needs_render, playing: a.playing,
+            time: a.actions.reduce(function(m, x) { return Math.max(m, x.time); }, 0), duration: a.duration,
+            shown_at: a.time};
+})(%d, %s, %s)"""
+
+
+def viewer_state(page, k, pause=False, to_end=None):
+    return page.evaluate(_VIEWER_STATE % (k, "true" if pause else "false", "null" if to_end is None else float(to_end)))
+
+
+def drawn(state):
+    """Has the viewer drawn its scene with nothing left to draw? meshcat draws once when it is made,
+    before the view's commands: a second frame is the scene's (a view draws only in sight)."""
+    return bool(state) and state["frames"] >= 2 and not state["due"]
+
+
+def wait_drawn(page, k, timeout_s=30, pause=True):
+    """Wait until the k-th view has drawn its scene (pause: every animation on the page paused,
+    see _VIEWER_STATE); its last state. A view that never draws is left for the caller's check."""
+    deadline = time.monotonic() + timeout_s
+    state = viewer_state(page, k, pause)
+    while not drawn(state) and time.monotonic() < deadline:
+        time.sleep(0.05)
+        state = viewer_state(page, k, pause)
+    return state
+
+
+# The k-th view's canvas as its viewer draws it, drawn and read in one task (the WebGL drawing buffer
+# lasts until the task ends): no screenshot of the page, whose compositing and re-raster cost more
+# than the frame. With it what a screenshot would also show: the canvas laid out at its pane's size
+# and in sight, not covered (the element at its centre is the canvas). null before the viewer starts.
+_CANVAS = """(function(k){
     var pane = document.querySelectorAll('.kr5-view')[k].firstElementChild, found = null;
     Object.keys(window.kr5viewers || {}).forEach(function(id){ window.kr5viewers[id].panes.forEach(function(p){
         if (p.pane === pane) { found = p.viewer; } }); });
     if (!found) { return null; }
-    var a = found.animator;
-    return {frames: found.renderer.info.render.frame, playing: a.playing,
-            time: a.actions.reduce(function(m, x) { return Math.max(m, x.time); }, 0)};
+    var canvas = found.renderer.domElement, r = canvas.getBoundingClientRect(), p = pane.getBoundingClientRect();
+    var top = document.elementFromPoint(r.left + r.width / 2, r.top + r.height / 2);
+    found.render();
+    return {png: canvas.toDataURL('image/png'), css: [r.width, r.height], pane: [p.width, p.height],
+            buffer: [canvas.width, canvas.height], ratio: window.devicePixelRatio, on_top: top === canvas};
 })(%d)"""
+
+
+def canvas_image(page, k):
+    """(RGB image of the k-th view's canvas, or None, [what is wrong with its place on the page])."""
+    c = page.evaluate(_CANVAS % k)
+    if c is None:
+        return None, ["its viewer has not started"]
+    wrong = []
+    if not c["on_top"]:
+        wrong.append("the canvas is covered or out of sight (elementFromPoint at its centre is not the canvas)")
+    if min(c["css"]) < 10 or any(abs(a - b) > 1 for a, b in zip(c["css"], c["pane"])):
+        wrong.append(f"the canvas is {c['css']} px on the page, its pane {c['pane']}")
+    if any(abs(b - a * c["ratio"]) > 1 for a, b in zip(c["css"], c["buffer"])):
+        wrong.append(f"the canvas draws {c['buffer']} px for {c['css']} px on the page")
+    img = Image.open(io.BytesIO(base64.b64decode(c["png"].split(",", 1)[1]))).convert("RGB")
+    return img, wrong
 
 
 def _pane_shot(page, k):
@@ -341,7 +403,7 @@ def test_an_animation_plays_when_it_comes_into_sight_and_a_view_out_of_sight_dra
     browser.events.clear()
     browser.local = None
     browser.open((tmp_path / "fold.html").resolve().as_uri(), settle_s=0.0)
-    state = lambda k: browser.evaluate(_VIEWER_STATE % k)
+    state = lambda k: viewer_state(browser, k)
     deadline = time.monotonic() + 60
     while not (state(0) and state(1) and state(0)["frames"] > 1) and time.monotonic() < deadline:
         time.sleep(0.1)       # both started, and the view in sight has drawn

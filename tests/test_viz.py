@@ -292,7 +292,19 @@ def page(tmp_path_factory):
             + f"<script>{push}</script></body></html>")
     path = out / "page.html"
     path.write_text(html, encoding="utf-8")
-    png = browser.screenshot(path, out / "page.png", width=PAGE_W, height=PANE * len(order), budget_ms=3000, timeout_s=300)
+    # one DevTools page with every view in sight: each view drawn (its animation paused where it is:
+    # what these checks look at stands still), then one screenshot of the window
+    from test_site import Page, wait_drawn
+
+    shown = Page(width=PAGE_W, height=PANE * len(order))
+    try:
+        shown.open(path.resolve().as_uri(), settle_s=0.0)
+        for k in range(len(order)):
+            wait_drawn(shown, k, timeout_s=120)
+        png = out / "page.png"
+        shown.screenshot({"x": 0, "y": 0, "width": PAGE_W, "height": PANE * len(order)}).save(png)
+    finally:
+        shown.close()
     crops = {}
     for k, name in enumerate(order):
         crops[name] = out / f"{name}.png"

@@ -8,7 +8,6 @@ import umsgpack
 from PIL import Image
 
 from kr5lib import cell, kuka, model, viz
-import browser  # tests/browser.py (pytest puts tests/ on sys.path)
 
 HOME = [0.0, -90.0, 90.0, 0.0, 0.0, 0.0]
 RED = list(viz.View.CONTACT_COLOR)
@@ -329,47 +328,79 @@ def test_jog_in_the_cell_carries_the_torch_and_reads_out_the_tcp(c, monkeypatch)
 
 # --- in a real browser ---------------------------------------------------------------------------
 
-def red_pixels(png):
+def red_pixels(img):
     """Strong red with green and blue alike: the contact colour (the robot's orange and the
     nozzle's copper have far less blue than green)."""
-    a = np.asarray(Image.open(png).convert("RGB"), dtype=int)
+    a = np.asarray(img.convert("RGB"), dtype=int)
     r, g, b = a[..., 0], a[..., 1], a[..., 2]
     return int(np.sum((r > 150) & (g < 90) & (np.abs(g - b) < 30)))
 
 
+@pytest.fixture(scope="module")
+def shown():
+    """One headless Chromium for the module's views (tests/test_site.py's Page)."""
+    from test_site import Page
+
+    page = Page(width=800, height=500)
+    yield page
+    page.close()
+
+
+def drawn(page, view, html, end=False, timeout_s=120):
+    """The view saved to html (as View.save writes it), opened in the page and drawn: what its canvas
+    shows, as an image (saved beside html as a PNG). end=True: at the end of its animation, which plays
+    once from its start when the view comes into sight; it is taken to 0.1 s before its end and plays
+    that last bit to its end by itself (three.js's own end of a clip, clamped at its last keys), so the
+    picture is what a reader sees once it has played."""
+    import time
+
+    from test_site import canvas_image, viewer_state, wait_drawn
+
+    page.open(view.save(html).resolve().as_uri(), settle_s=0.0)
+    if end:
+        ended = lambda s: bool(s) and not s["playing"] and s["duration"] > 0 and s["shown_at"] == pytest.approx(s["duration"])
+        state, deadline = viewer_state(page, 0, to_end=0.1), time.monotonic() + timeout_s
+        while not ended(state) and time.monotonic() < deadline:
+            time.sleep(0.05)
+            state = viewer_state(page, 0, to_end=0.1)
+        assert ended(state), f"{html.name}: the animation did not play to its end: {state}"
+    state = wait_drawn(page, 0, timeout_s, pause=not end)
+    img, wrong = canvas_image(page, 0)
+    assert img is not None and not wrong and state["frames"] >= 2, f"{html.name}: {wrong}, {state}"
+    img.save(html.with_suffix(".png"))
+    return img
+
+
 @pytest.mark.browser
-def test_cell_view_is_red_where_a_pose_collides_and_not_when_clear(c, tmp_path):
+def test_cell_view_is_red_where_a_pose_collides_and_not_when_clear(c, shown, tmp_path):
     shots = {}
     for tag, q in (("clear", CLEAR), ("colliding", COLLIDING)):
         # (no TCP triad: its x axis is red too)
         v = viz.View(height=500).robot(q, torch=True).cell(c).contacts(c.touching(q))
-        shots[tag] = browser.screenshot(v.save(tmp_path / f"{tag}.html"), tmp_path / f"{tag}.png",
-                                        width=800, height=500)
+        shots[tag] = drawn(shown, v, tmp_path / f"{tag}.html")
     assert red_pixels(shots["clear"]) == 0
     assert red_pixels(shots["colliding"]) > 5000           # the whole table top turns red
     # the same pose with the contact colour left off has no red: the red comes from contacts()
     v = viz.View(height=500).robot(COLLIDING, torch=True).cell(c)
-    assert red_pixels(browser.screenshot(v.save(tmp_path / "plain.html"), tmp_path / "plain.png",
-                                         width=800, height=500)) == 0
+    assert red_pixels(drawn(shown, v, tmp_path / "plain.html")) == 0
 
 
 @pytest.mark.browser
-def test_an_animation_into_the_table_ends_red(c, tmp_path):
+def test_an_animation_into_the_table_ends_red(c, shown, tmp_path):
     t = np.linspace(0.0, 1.0, 26)
     q = CLEAR + np.outer(t, COLLIDING - CLEAR)
     hits = c.collisions(q, t)
     v = viz.View(height=500).robot(CLEAR, torch=True).cell(c).animate(t, q)
-    plain = browser.screenshot(v.save(tmp_path / "plain.html"), tmp_path / "plain.png", width=800, height=500)
+    plain = drawn(shown, v, tmp_path / "plain.html", end=True)
     v.contacts(hits)
-    red = browser.screenshot(v.save(tmp_path / "red.html"), tmp_path / "red.png", width=800, height=500)
+    red = drawn(shown, v, tmp_path / "red.html", end=True)
     assert red_pixels(plain) == 0                          # played to its end without the hits: no red
     assert red_pixels(red) > 5000                          # with them: the table red where the motion ends
 
 
 @pytest.mark.browser
-def test_an_animation_whose_contacts_end_before_it_ends_shows_no_red_at_its_end(c, tmp_path):
+def test_an_animation_whose_contacts_end_before_it_ends_shows_no_red_at_its_end(c, shown, tmp_path):
     t, q, hits = overlapping_hits(c)
     v = viz.View(height=500).robot(CLEAR, torch=True).cell(c).animate(t, q).contacts(hits)
-    end = browser.screenshot(v.save(tmp_path / "end.html"), tmp_path / "end.png", width=800, height=500,
-                             budget_ms=9000, timeout_s=300)
-    assert red_pixels(end) == 0, f"red left on at the end of the animation: {end}"
+    end = drawn(shown, v, tmp_path / "end.html", end=True)
+    assert red_pixels(end) == 0, f"red left on at the end of the animation: {tmp_path / 'end.png'}"
