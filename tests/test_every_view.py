@@ -2,15 +2,15 @@
 it (tests/conftest.py: once per test run, in the tests' short mode KR5_FAST) is exported to HTML as
 the static site exports it, served over http on 127.0.0.1 with the site's MathJax, and opened in one
 headless Chromium; every view on the page (each display of a kr5lib.viz.View, a view shown twice
-included) must have started its viewer, hold a WebGL canvas and draw something besides the
-background, and no raw TeX may be left in the text (tests/test_site.py's check).
+included) must have started its viewer, hold a WebGL canvas laid out at its pane's size and not
+covered, and draw something besides the background, and no raw TeX may be left in the text
+(tests/test_site.py's check). What a view draws is read from its canvas in the task that draws it
+(tests/test_site.py's canvas_image); tests/test_site.py's site pages are checked on screenshots.
 
 The background of a view is grey (its sky gradient and the floor grid, at most 20 apart between the
 channels of a pixel); what the scene draws (the robot, frames, traces, the cell, points) is coloured.
 A pane counts as drawn when at least 300 of its pixels are strongly coloured.
 """
-import base64
-import io
 import re
 import shutil
 import tempfile

@@ -270,40 +270,6 @@ def test_a_formula_left_untypeset_is_found(site, browser):
     assert found["errors"] >= 1, found
 
 
-def _views(page):
-    return page.evaluate("""Array.from(document.querySelectorAll('.kr5-view')).map(function(v){
-        v.scrollIntoView(); var r = v.getBoundingClientRect(); var inner = v.querySelector('[data-kr5]');
-        return {on: !!inner && inner.getAttribute('data-kr5') === 'on', canvas: !!v.querySelector('canvas'),
-                x: r.left + window.scrollX, y: r.top + window.scrollY, w: r.width, h: r.height}; })""")
-
-
-def _robot_pixels(img):
-    """(pixels of a strong colour, distinct colours): the robot is coloured, floor and sky are grey."""
-    a = np.asarray(img).astype(int)
-    saturated = (a.max(axis=-1) - a.min(axis=-1)) > 80
-    return int(saturated.sum()), len(np.unique(a.reshape(-1, 3), axis=0))
-
-
-@pytest.mark.parametrize("name", PAGES)
-def test_every_3d_view_renders_the_robot_without_a_kernel(site, browser, name, tmp_path):
-    _, out = site
-    browser.events.clear()
-    browser.local = None
-    browser.open((out / f"{name}.html").resolve().as_uri(), settle_s=3.0)
-    views = _views(browser)
-    assert views, f"{name}: no 3D view on the page"
-    for k, v in enumerate(views):
-        assert v["on"] and v["canvas"], f"{name}: view {k} did not start its viewer: {v}"
-        browser.evaluate(f"document.querySelectorAll('.kr5-view')[{k}].scrollIntoView()")
-        time.sleep(1.0)
-        img = browser.screenshot({"x": v["x"], "y": v["y"], "width": v["w"], "height": v["h"]})
-        img.save(tmp_path / f"{name}_view{k}.png")
-        robot, colours = _robot_pixels(img)
-        assert colours > 50, f"{name}: view {k} is blank ({colours} colours); see {tmp_path}"
-        assert robot > 2000, f"{name}: view {k} shows no robot ({robot} coloured pixels); see {tmp_path}"
-    assert browser.problems() == [], f"{name}: {browser.problems()}"
-
-
 # The k-th view's viewer on the page (null until it has started): the frames it has drawn (three.js
 # counts them), whether a frame is due (needs_render), its animation's time (the furthest of its clips),
 # its length, whether it plays and the time meshcat last showed it at (at its length once it has played
@@ -329,7 +295,7 @@ def viewer_state(page, k, pause=False, to_end=None):
     return page.evaluate(_VIEWER_STATE % (k, "true" if pause else "false", "null" if to_end is None else float(to_end)))
 
 
-def drawn(state):
+def has_drawn(state):
     """Has the viewer drawn its scene with nothing left to draw? meshcat draws once when it is made,
     before the view's commands: a second frame is the scene's (a view draws only in sight)."""
     return bool(state) and state["frames"] >= 2 and not state["due"]
@@ -340,7 +306,7 @@ def wait_drawn(page, k, timeout_s=30, pause=True):
     see _VIEWER_STATE); its last state. A view that never draws is left for the caller's check."""
     deadline = time.monotonic() + timeout_s
     state = viewer_state(page, k, pause)
-    while not drawn(state) and time.monotonic() < deadline:
+    while not has_drawn(state) and time.monotonic() < deadline:
         time.sleep(0.05)
         state = viewer_state(page, k, pause)
     return state
@@ -377,6 +343,43 @@ def canvas_image(page, k):
         wrong.append(f"the canvas draws {c['buffer']} px for {c['css']} px on the page")
     img = Image.open(io.BytesIO(base64.b64decode(c["png"].split(",", 1)[1]))).convert("RGB")
     return img, wrong
+
+
+def _views(page):
+    return page.evaluate("""Array.from(document.querySelectorAll('.kr5-view')).map(function(v){
+        v.scrollIntoView(); var r = v.getBoundingClientRect(); var inner = v.querySelector('[data-kr5]');
+        return {on: !!inner && inner.getAttribute('data-kr5') === 'on', canvas: !!v.querySelector('canvas'),
+                x: r.left + window.scrollX, y: r.top + window.scrollY, w: r.width, h: r.height}; })""")
+
+
+def _robot_pixels(img):
+    """(pixels of a strong colour, distinct colours): the robot is coloured, floor and sky are grey."""
+    a = np.asarray(img).astype(int)
+    saturated = (a.max(axis=-1) - a.min(axis=-1)) > 80
+    return int(saturated.sum()), len(np.unique(a.reshape(-1, 3), axis=0))
+
+
+@pytest.mark.parametrize("name", PAGES)
+def test_every_3d_view_renders_the_robot_without_a_kernel(site, browser, name, tmp_path):
+    _, out = site
+    browser.events.clear()
+    browser.local = None
+    browser.open((out / f"{name}.html").resolve().as_uri(), settle_s=0.0)
+    deadline = time.monotonic() + 60
+    while not all(v["on"] for v in _views(browser)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    views = _views(browser)
+    assert views, f"{name}: no 3D view on the page"
+    for k, v in enumerate(views):
+        assert v["on"] and v["canvas"], f"{name}: view {k} did not start its viewer: {v}"
+        browser.evaluate(f"document.querySelectorAll('.kr5-view')[{k}].scrollIntoView()")
+        wait_drawn(browser, k)       # (its animation paused where it is; a view that never draws is blank below)
+        img = browser.screenshot({"x": v["x"], "y": v["y"], "width": v["w"], "height": v["h"]})
+        img.save(tmp_path / f"{name}_view{k}.png")
+        robot, colours = _robot_pixels(img)
+        assert colours > 50, f"{name}: view {k} is blank ({colours} colours); see {tmp_path}"
+        assert robot > 2000, f"{name}: view {k} shows no robot ({robot} coloured pixels); see {tmp_path}"
+    assert browser.problems() == [], f"{name}: {browser.problems()}"
 
 
 def _pane_shot(page, k):
