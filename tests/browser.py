@@ -1,6 +1,6 @@
 """Screenshots of a page or an HTML file in headless Chromium (Debian's /usr/bin/chromium).
 
-Flags as in DESIGN.md (SwiftShader WebGL, no sandbox, no background
+Flags as in DESIGN.md (SwiftShader WebGL, the page composited in software, no sandbox, no background
 networking), a fresh temporary --user-data-dir per call that is removed
 afterwards, and a --virtual-time-budget so the page has drawn before the shot.
 

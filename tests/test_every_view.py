@@ -22,7 +22,7 @@ import pytest
 from PIL import Image
 
 from conftest import CHAPTERS, executed_notebook
-from test_site import Page, canvas_image, serve, untypeset, wait_drawn
+from test_site import Page, canvas_image, keep_frames, serve, untypeset, wait_drawn
 
 ROOT = Path(__file__).resolve().parents[1]
 MIN_DRAWN_PX = 300
@@ -101,6 +101,7 @@ def test_every_3d_output_of_the_chapter_draws_and_every_formula_is_typeset(chapt
     page.events.clear()
     try:
         open_page(page, f"{base}/{chapter}.html")
+        keep_frames(page)
         formulas = untypeset(page)
         found = panes(page)
         blank = []

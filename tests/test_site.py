@@ -314,7 +314,8 @@ def wait_drawn(page, k, timeout_s=30, pause=True):
 
 # The k-th view's canvas as its viewer draws it, drawn and read in one task (the WebGL drawing buffer
 # lasts until the task ends): no screenshot of the page, whose compositing and re-raster cost more
-# than the frame. With it what a screenshot would also show: the canvas laid out at its pane's size
+# than the frame. The frame it kept (_KEEP_FRAMES) when that is its last and nothing is due, else a
+# frame drawn now. With it what a screenshot would also show: the canvas laid out at its pane's size
 # and in sight, not covered (the element at its centre is the canvas). null before the viewer starts.
 _CANVAS = """(function(k){
     var pane = document.querySelectorAll('.kr5-view')[k].firstElementChild, found = null;
@@ -322,11 +323,27 @@ _CANVAS = """(function(k){
         if (p.pane === pane) { found = p.viewer; } }); });
     if (!found) { return null; }
     var canvas = found.renderer.domElement, r = canvas.getBoundingClientRect(), p = pane.getBoundingClientRect();
-    var top = document.elementFromPoint(r.left + r.width / 2, r.top + r.height / 2);
-    found.render();
-    return {png: canvas.toDataURL('image/png'), css: [r.width, r.height], pane: [p.width, p.height],
+    var top = document.elementFromPoint(r.left + r.width / 2, r.top + r.height / 2), kept = found.kr5Kept;
+    if (!(kept && kept.frame === found.renderer.info.render.frame && !found.needs_render)) {
+        found.render(); kept = found.kr5Keeps ? found.kr5Kept : {png: canvas.toDataURL('image/png')}; }
+    return {png: kept.png, css: [r.width, r.height], pane: [p.width, p.height],
             buffer: [canvas.width, canvas.height], ratio: window.devicePixelRatio, on_top: top === canvas};
 })(%d)"""
+
+# Every viewer on the page keeps the picture of each frame it draws from now on (read in the task that
+# draws it), for _CANVAS: the frame a view draws when it comes into sight is read as it is drawn, not
+# drawn a second time to be read (a heavy scene's frame costs SwiftShader up to 1.5 s).
+_KEEP_FRAMES = """(function(){ Object.keys(window.kr5viewers || {}).forEach(function(id){
+    window.kr5viewers[id].panes.forEach(function(p){ var v = p.viewer;
+        if (v.kr5Keeps) { return; }
+        var render = v.render.bind(v); v.kr5Keeps = true;
+        v.render = function(){ render(); v.kr5Kept = {frame: v.renderer.info.render.frame,
+                                                      png: v.renderer.domElement.toDataURL('image/png')}; }; }); });
+    return true; })()"""
+
+
+def keep_frames(page):
+    page.evaluate(_KEEP_FRAMES)
 
 
 def canvas_image(page, k):
