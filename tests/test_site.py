@@ -73,10 +73,10 @@ def site():
 class Page:
     """One headless Chromium with one page, driven through the DevTools protocol."""
 
-    def __init__(self, width=1100, height=900, flags=FLAGS):
+    def __init__(self, width=1100, height=900):
         self.profile = tempfile.mkdtemp(prefix="kr5-chromium-")
         self.proc = subprocess.Popen(
-            [CHROMIUM, *flags, f"--user-data-dir={self.profile}", f"--window-size={width},{height}",
+            [CHROMIUM, *FLAGS, f"--user-data-dir={self.profile}", f"--window-size={width},{height}",
              "--remote-debugging-port=0", "about:blank"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
             env=dict(os.environ, HOME=self.profile), preexec_fn=browser_helpers.die_with_parent)
