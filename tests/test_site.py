@@ -270,6 +270,98 @@ def test_a_formula_left_untypeset_is_found(site, browser):
     assert found["errors"] >= 1, found
 
 
+# The k-th view's viewer on the page (null until it has started): the frames it has drawn (three.js
+# counts them), whether a frame is due (needs_render), its animation's time (the furthest of its clips),
+# its length, whether it plays and the time meshcat last showed it at (at its length once it has played
+# to its end). With pause=true every animation playing on the page is paused first (meshcat's own
+# pause): a page waits for frames of its views, and an animation drawing every frame of a heavy scene
+# in software delays them by seconds. With to_end=s, the view's animation, if it plays, is taken to s
+# seconds before its end (meshcat's seek), from where it plays to its end by itself.
+_VIEWER_STATE = """(function(k, pause, to_end){
+    var pane = document.querySelectorAll('.kr5-view')[k].firstElementChild, found = null;
+    Object.keys(window.kr5viewers || {}).forEach(function(id){ window.kr5viewers[id].panes.forEach(function(p){
+        if (pause && p.viewer.animator.playing) { p.viewer.animator.pause(); }
+        if (p.pane === pane) { found = p.viewer; } }); });
+    if (!found) { return null; }
+    var a = found.animator;
+    if (to_end !== null && a.playing && a.time < a.duration - to_end) { a.seek(a.duration - to_end); }
+    return {frames: found.renderer.info.render.frame, due: !!found.needs_render, playing: a.playing,
+            time: a.actions.reduce(function(m, x) { return Math.max(m, x.time); }, 0), duration: a.duration,
+            shown_at: a.time};
+})(%d, %s, %s)"""
+
+
+def viewer_state(page, k, pause=False, to_end=None):
+    return page.evaluate(_VIEWER_STATE % (k, "true" if pause else "false", "null" if to_end is None else float(to_end)))
+
+
+def has_drawn(state):
+    """Has the viewer drawn its scene with nothing left to draw? meshcat draws once when it is made,
+    before the view's commands: a second frame is the scene's (a view draws only in sight)."""
+    return bool(state) and state["frames"] >= 2 and not state["due"]
+
+
+def wait_drawn(page, k, timeout_s=30, pause=True):
+    """Wait until the k-th view has drawn its scene (pause: every animation on the page paused,
+    see _VIEWER_STATE); its last state. A view that never draws is left for the caller's check."""
+    deadline = time.monotonic() + timeout_s
+    state = viewer_state(page, k, pause)
+    while not has_drawn(state) and time.monotonic() < deadline:
+        time.sleep(0.05)
+        state = viewer_state(page, k, pause)
+    return state
+
+
+# The k-th view's canvas as its viewer draws it, drawn and read in one task (the WebGL drawing buffer
+# lasts until the task ends): no screenshot of the page, whose compositing and re-raster cost more
+# than the frame. The frame it kept (_KEEP_FRAMES) when that is its last and nothing is due, else a
+# frame drawn now. With it what a screenshot would also show: the canvas laid out at its pane's size
+# and in sight, not covered (the element at its centre is the canvas). null before the viewer starts.
+_CANVAS = """(function(k){
+    var pane = document.querySelectorAll('.kr5-view')[k].firstElementChild, found = null;
+    Object.keys(window.kr5viewers || {}).forEach(function(id){ window.kr5viewers[id].panes.forEach(function(p){
+        if (p.pane === pane) { found = p.viewer; } }); });
+    if (!found) { return null; }
+    var canvas = found.renderer.domElement, r = canvas.getBoundingClientRect(), p = pane.getBoundingClientRect();
+    var top = document.elementFromPoint(r.left + r.width / 2, r.top + r.height / 2), kept = found.kr5Kept;
+    if (!(kept && kept.frame === found.renderer.info.render.frame && !found.needs_render)) {
+        found.render(); kept = found.kr5Keeps ? found.kr5Kept : {png: canvas.toDataURL('image/png')}; }
+    return {png: kept.png, css: [r.width, r.height], pane: [p.width, p.height],
+            buffer: [canvas.width, canvas.height], ratio: window.devicePixelRatio, on_top: top === canvas};
+})(%d)"""
+
+# Every viewer on the page keeps the picture of each frame it draws from now on (read in the task that
+# draws it), for _CANVAS: the frame a view draws when it comes into sight is read as it is drawn, not
+# drawn a second time to be read (a heavy scene's frame costs SwiftShader up to 1.5 s).
+_KEEP_FRAMES = """(function(){ Object.keys(window.kr5viewers || {}).forEach(function(id){
+    window.kr5viewers[id].panes.forEach(function(p){ var v = p.viewer;
+        if (v.kr5Keeps) { return; }
+        var render = v.render.bind(v); v.kr5Keeps = true;
+        v.render = function(){ render(); v.kr5Kept = {frame: v.renderer.info.render.frame,
+                                                      png: v.renderer.domElement.toDataURL('image/png')}; }; }); });
+    return true; })()"""
+
+
+def keep_frames(page):
+    page.evaluate(_KEEP_FRAMES)
+
+
+def canvas_image(page, k):
+    """(RGB image of the k-th view's canvas, or None, [what is wrong with its place on the page])."""
+    c = page.evaluate(_CANVAS % k)
+    if c is None:
+        return None, ["its viewer has not started"]
+    wrong = []
+    if not c["on_top"]:
+        wrong.append("the canvas is covered or out of sight (elementFromPoint at its centre is not the canvas)")
+    if min(c["css"]) < 10 or any(abs(a - b) > 1 for a, b in zip(c["css"], c["pane"])):
+        wrong.append(f"the canvas is {c['css']} px on the page, its pane {c['pane']}")
+    if any(abs(b - a * c["ratio"]) > 1 for a, b in zip(c["css"], c["buffer"])):
+        wrong.append(f"the canvas draws {c['buffer']} px for {c['css']} px on the page")
+    img = Image.open(io.BytesIO(base64.b64decode(c["png"].split(",", 1)[1]))).convert("RGB")
+    return img, wrong
+
+
 def _views(page):
     return page.evaluate("""Array.from(document.querySelectorAll('.kr5-view')).map(function(v){
         v.scrollIntoView(); var r = v.getBoundingClientRect(); var inner = v.querySelector('[data-kr5]');
@@ -289,32 +381,22 @@ def test_every_3d_view_renders_the_robot_without_a_kernel(site, browser, name, t
     _, out = site
     browser.events.clear()
     browser.local = None
-    browser.open((out / f"{name}.html").resolve().as_uri(), settle_s=3.0)
+    browser.open((out / f"{name}.html").resolve().as_uri(), settle_s=0.0)
+    deadline = time.monotonic() + 60
+    while not all(v["on"] for v in _views(browser)) and time.monotonic() < deadline:
+        time.sleep(0.1)
     views = _views(browser)
     assert views, f"{name}: no 3D view on the page"
     for k, v in enumerate(views):
         assert v["on"] and v["canvas"], f"{name}: view {k} did not start its viewer: {v}"
         browser.evaluate(f"document.querySelectorAll('.kr5-view')[{k}].scrollIntoView()")
-        time.sleep(1.0)
+        wait_drawn(browser, k)       # (its animation paused where it is; a view that never draws is blank below)
         img = browser.screenshot({"x": v["x"], "y": v["y"], "width": v["w"], "height": v["h"]})
         img.save(tmp_path / f"{name}_view{k}.png")
         robot, colours = _robot_pixels(img)
         assert colours > 50, f"{name}: view {k} is blank ({colours} colours); see {tmp_path}"
         assert robot > 2000, f"{name}: view {k} shows no robot ({robot} coloured pixels); see {tmp_path}"
     assert browser.problems() == [], f"{name}: {browser.problems()}"
-
-
-# The k-th view's viewer on the page: frames it has drawn (three.js counts them), its animation's time
-# (the furthest of its clips) and whether it plays.
-_VIEWER_STATE = """(function(k){
-    var pane = document.querySelectorAll('.kr5-view')[k].firstElementChild, found = null;
-    Object.keys(window.kr5viewers || {}).forEach(function(id){ window.kr5viewers[id].panes.forEach(function(p){
-        if (p.pane === pane) { found = p.viewer; } }); });
-    if (!found) { return null; }
-    var a = found.animator;
-    return {frames: found.renderer.info.render.frame, playing: a.playing,
-            time: a.actions.reduce(function(m, x) { return Math.max(m, x.time); }, 0)};
-})(%d)"""
 
 
 def _pane_shot(page, k):
@@ -341,7 +423,7 @@ def test_an_animation_plays_when_it_comes_into_sight_and_a_view_out_of_sight_dra
     browser.events.clear()
     browser.local = None
     browser.open((tmp_path / "fold.html").resolve().as_uri(), settle_s=0.0)
-    state = lambda k: browser.evaluate(_VIEWER_STATE % k)
+    state = lambda k: viewer_state(browser, k)
     deadline = time.monotonic() + 60
     while not (state(0) and state(1) and state(0)["frames"] > 1) and time.monotonic() < deadline:
         time.sleep(0.1)       # both started, and the view in sight has drawn
