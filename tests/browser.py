@@ -307,9 +307,12 @@ JOG_NOTEBOOK = {
     "nbformat": 4, "nbformat_minor": 5,
 }
 
-# x of the column link's x axis in the page's scene: cos(A1) (A1 turns the column about z)
-A1_PROBE = ("(function(){var v = Object.values(window.kr5viewers || {})[0]; if (!v) return null;"
-            " var o = v.viewer.scene_tree.find(['meshcat','kr5','column']).object;"
+# x of the column link's x axis in the scene of the first view shown in the current notebook: cos(A1)
+# (A1 turns the column about z); the lab may hold other notebooks' views open in other tabs
+A1_PROBE = ("(function(){var nb = window.jupyterapp.shell.currentWidget; if (!nb) return null;"
+            " var p = [].concat.apply([], Object.values(window.kr5viewers || {}).map(function(v) { return v.panes; }))"
+            ".filter(function(p) { return nb.node.contains(p.pane); })[0]; if (!p) return null;"
+            " var o = p.viewer.scene_tree.find(['meshcat','kr5','column']).object;"
             " o.updateMatrixWorld(true); return o.matrixWorld.elements[0];})()")
 
 

@@ -151,13 +151,18 @@ def cell_index(page, tag):
     return page.eval(f"{NB}.content.widgets.findIndex(w => w.node.getAttribute('data-kr5-test') === '{tag}')")
 
 
-def control_run(page, index):
-    """The negative control's notebook: outputs cleared, a fresh kernel in which the widgets carry no
-    channel, and only the chapter's first code cell (its imports) and the widget's cell (at index) run."""
+def without_channel(page):
+    """The current notebook's outputs cleared and its kernel restarted with the widgets carrying no channel."""
     page.eval(f"{APP}.commands.execute('notebook:clear-all-cell-outputs').then(() => true)")
     page.eval(f"{KERNEL}.restart().then(() => true)")
     page.wait_for(browser.KERNEL_READY + f" && {KERNEL}.status === 'idle'", timeout=90)
     page.eval(f"{KERNEL}.requestExecute({{code: {DROP_CHANNEL!r}}}).done.then(() => true)")
+
+
+def control_run(page, index):
+    """The negative control's notebook: outputs cleared, a fresh kernel in which the widgets carry no
+    channel, and only the chapter's first code cell (its imports) and the widget's cell (at index) run."""
+    without_channel(page)
     first = page.eval(f"{NB}.content.widgets.findIndex(w => w.model.type === 'code' && w.model.sharedModel.source.trim())")
     assert 0 <= first < index, (first, index)
     for i in (first, index):
@@ -348,6 +353,123 @@ def test_a_jog_slider_of_chapter_01_moves_its_robot_when_dragged(lab):
     control_run(page, cell_index(page, "jog"))
     px, a1 = jog_slider_check(page)
     assert a1 > 5.0 and px < 30, (a1, px)
+
+
+# --- page checks on notebooks of their own, written into the lab's working folder ----------------
+
+def open_scratch(lab, name, notebook):
+    """Write notebook (a dict) as scratch/NAME into the lab's working folder and open it in the lab,
+    with a kernel of its own; returns its path."""
+    path = f"scratch/{name}"
+    (lab.work / "scratch").mkdir(exist_ok=True)
+    (lab.work / path).write_text(json.dumps(notebook))
+    open_notebook(lab.page, path)
+    return path
+
+
+@pytest.mark.browser
+def test_the_sliders_of_viz_jog_move_the_robot_live_in_the_lab(lab):
+    """The whole live path: JupyterLab, the jog sliders' kernel callback, the page channel, the view;
+    without the channel the view stays where it is while the slider's value reaches the page."""
+    page = lab.page
+    open_scratch(lab, "live.ipynb", browser.JOG_NOTEBOOK)
+    try:
+        browser.run_jog_notebook(page)
+        assert page.eval(browser.A1_PROBE) == pytest.approx(1.0)          # A1 = 0 at the start
+        waited = [browser.move_a1_and_wait(page, a1) for a1 in (60.0, -120.0)]
+        assert all(0 <= ms < 5000 for ms in waited), f"the view did not follow the slider: {waited} ms"
+
+        # the control: the same move in a fresh kernel whose sliders carry no channel, watched three
+        # times as long as the slowest move above took (at least 2 s)
+        without_channel(page)
+        browser.run_jog_notebook(page)
+        watch_ms = max(2000, 3 * max(waited))
+        assert browser.move_a1_and_wait(page, 60.0, timeout_ms=watch_ms) == -1, "the view moved without the channel"
+        browser.kernel_done(page)
+        assert page.eval(f"parseFloat({NB}.content.node.querySelector('.widget-slider .widget-readout').textContent)") == 60.0
+    finally:
+        close_notebook(page)
+
+
+PENDANT_NOTEBOOK = {
+    "cells": [{"cell_type": "code", "metadata": {}, "execution_count": None, "outputs": [],
+               "source": "from kr5lib.pendant import Pendant, PendantPanel\n"
+                         "panel = PendantPanel(Pendant())\npanel.show()"}],
+    "metadata": {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"}},
+    "nbformat": 4, "nbformat_minor": 5,
+}
+
+# what a student's hand does, through the current notebook's own elements: a click on a button, a
+# value typed into a number field (then Enter), a choice in a drop-down; and what it shows in its status
+PAGE_JS = r"""
+window.kr5pen = {
+  all: function(selector) { return Array.from(window.jupyterapp.shell.currentWidget.content.node.querySelectorAll(selector)); },
+  button: function(text) { return kr5pen.all('button').filter(function(b) { return b.textContent.trim() === text; })[0]; },
+  click: function(text) { var b = kr5pen.button(text); b.scrollIntoView({block: 'center'}); b.click(); return true; },
+  field: function(label) { return kr5pen.all('.widget-inline-hbox')
+      .filter(function(w) { var l = w.querySelector('label'); return l && l.textContent.trim() === label; })[0]; },
+  type: function(label, value) { var input = kr5pen.field(label).querySelector('input');
+      input.focus(); input.value = String(value);
+      input.dispatchEvent(new Event('input', {bubbles: true}));
+      input.dispatchEvent(new KeyboardEvent('keydown', {key: 'Enter', keyCode: 13, bubbles: true}));
+      input.dispatchEvent(new Event('change', {bubbles: true})); input.blur(); return true; },
+  choose: function(label, value) { var s = kr5pen.field(label).querySelector('select');
+      s.value = value; s.dispatchEvent(new Event('change', {bubbles: true})); return true; },
+  status: function() { var h = kr5pen.all('.widget-html')
+      .filter(function(w) { return w.textContent.indexOf('S ') >= 0 && w.querySelector('ol'); })[0];
+      if (!h) { return null; } var span = h.querySelector('span');
+      return {text: h.textContent, points: Array.from(h.querySelectorAll('li')).map(function(l) { return l.textContent; }),
+              color: span ? getComputedStyle(span).color : null}; }
+};
+true"""
+
+
+@pytest.mark.browser
+def test_the_pendant_records_removes_and_refuses_through_the_page(lab, tmp_path):
+    """Clicked and typed into in the lab: a PTP and a LIN recorded with their own speeds, the
+    last one removed, a bad PTP speed refused at once, naming the point, in red."""
+    page = lab.page
+    open_scratch(lab, "pendant.ipynb", PENDANT_NOTEBOOK)
+    try:
+        page.eval(f"{APP}.commands.execute('notebook:run-all-cells')")
+        page.eval(PAGE_JS)
+        page.wait_for("kr5pen.all('button').length >= 12", timeout=180)
+        page.wait_for("kr5pen.status() !== null", timeout=60)
+
+        def status_shows(text, timeout=60):
+            page.wait_for(f"(kr5pen.status() || {{text: ''}}).text.indexOf({json.dumps(text)}) >= 0", timeout=timeout)
+            return page.eval("kr5pen.status()")
+
+        assert status_shows("wrist singularity")["points"] == []          # empty, and it says why at HOME
+        page.eval("kr5pen.click('A5 to 30 deg')")
+        page.wait_for("(kr5pen.status() || {text: 'wrist singularity'}).text.indexOf('wrist singularity') < 0")
+        page.eval("kr5pen.click('+')")                                   # A1 + 10
+        page.eval("kr5pen.type('PTP %', 40)")
+        browser.kernel_done(page)                          # the typed value has reached the panel
+        page.eval("kr5pen.click('record point')")
+        st = status_shows("recorded P1: PTP at 40 %")
+        assert st["color"] == "rgb(26, 127, 55)" and len(st["points"]) == 1   # green: done
+        page.eval("kr5pen.click('+')")
+        page.eval("kr5pen.choose('record as', 'LIN')")
+        page.eval("kr5pen.type('LIN m/s', 0.3)")
+        browser.kernel_done(page)                          # the typed value has reached the panel
+        page.eval("kr5pen.click('record point')")
+        st = status_shows("recorded P2: LIN at 0.3 m/s")
+        assert [p.split(" [")[0] + " at " + p.split(" at ")[-1] for p in st["points"]] == ["PTP at 40 %", "LIN at 0.3 m/s"]
+        page.eval("kr5pen.click('remove last point')")
+        assert len(status_shows("removed P2")["points"]) == 1
+        page.eval("kr5pen.choose('record as', 'PTP')")
+        page.eval("kr5pen.type('PTP %', 0.1)")
+        browser.kernel_done(page)                          # the typed value has reached the panel
+        page.eval("kr5pen.click('record point')")
+        st = status_shows("not recorded: P2 (PTP): speed 0.1 % is outside 1..100 %")
+        assert st["color"] == "rgb(187, 0, 0)" and len(st["points"]) == 1   # red: refused, nothing added
+    except Exception:
+        shot = page.call("Page.captureScreenshot", format="png", captureBeyondViewport=True)["data"]
+        (tmp_path / "pendant.png").write_bytes(base64.b64decode(shot))          # to look at
+        raise
+    finally:
+        close_notebook(page)
 
 
 @pytest.mark.browser

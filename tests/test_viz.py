@@ -579,18 +579,6 @@ def test_the_control_panel_stays_folded_unless_asked_for(page):
     assert dark_panel(shots["asked"]) > 10 * folded
 
 
-@pytest.mark.browser
-@pytest.mark.notebooks
-def test_sliders_move_the_robot_live_in_jupyterlab(tmp_path):
-    """The whole live path: JupyterLab, the jog sliders' kernel callback, the page channel, the view."""
-    (tmp_path / "live.ipynb").write_text(json.dumps(browser.JOG_NOTEBOOK))
-    with browser.jupyterlab_page(tmp_path, "live.ipynb") as page:
-        browser.run_jog_notebook(page)
-        assert page.eval(browser.A1_PROBE) == pytest.approx(1.0)          # A1 = 0 at the start
-        waited = [browser.move_a1_and_wait(page, a1) for a1 in (60.0, -120.0)]
-    assert all(0 <= ms < 5000 for ms in waited), f"the view did not follow the slider: {waited} ms"
-
-
 def test_delete_removes_a_robot_and_its_commands():
     view = viz.View().robot(HOME).robot(HOME, name="other", offset_mm=(0, 1500, 0))
     view.delete("/other")
