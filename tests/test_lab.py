@@ -5,7 +5,8 @@ Chromium, the widgets clicked and dragged through the page, the robot's pixels m
 Each live check is also made in a fresh kernel with the page channel taken out of the widgets
 (kr5lib.viz.live patched in the kernel to leave it out), and must then see no movement: the checks
 can fail. One JupyterLab server and one Chromium serve the whole module; a chapter that a live check
-needs is run and saved once, as part of the lab run the git status test looks at, and stays open.
+needs is run and saved once, as part of the lab run the git status test looks at, and stays open. The
+pendant's and viz.jog's own page checks run in notebooks of their own, written into the working folder.
 """
 import base64
 import io
@@ -106,32 +107,55 @@ def run_all(page, timeout=240):
     assert not errors_shown(page), errors_shown(page)
 
 
-def visit(lab, path, run, keep=False):
-    """What a student's lab does to a notebook, once per notebook and module: open it, save it (the
-    copy must then hold what the committed file holds), with run also run it whole and save it (the
-    copy must then hold outputs). A notebook that is not run is given the start page's kernel
-    (what the lab writes on open comes from the python3 kernel it connects to, which that kernel is:
-    no kernel started and shut down for it). With keep its tab stays open with its kernel (a live
-    check uses them); a notebook visited before is only brought to the front then."""
+def rewritten(lab, path):
+    """Whether the lab's saved copy of path differs from the committed file."""
     import nbformat
 
+    return nbformat.reads((lab.work / path).read_text(), 4) != nbformat.reads((ROOT / path).read_text(), 4)
+
+
+def visit(lab, path, keep=False):
+    """What a student's lab does to a notebook it runs, once per notebook and module: open it, save
+    it (the copy must then hold what the committed file holds), run it whole and save it (the copy
+    must then hold outputs). With keep its tab stays open with its kernel (a live check uses them);
+    a notebook visited before is only brought to the front then."""
     page = lab.page
     if path in lab.seen:
         if keep:
             open_notebook(page, path)
         return
-    open_notebook(page, path, kernel=None if run else lab.kernel)
+    open_notebook(page, path)
     save(page)
-    copy = lab.work / path
-    rewritten = nbformat.reads(copy.read_text(), 4) != nbformat.reads((ROOT / path).read_text(), 4)
-    outputs = None
-    if run:
-        run_all(page, timeout=600)
-        save(page)
-        outputs = any(c.get("outputs") for c in json.loads(copy.read_text())["cells"])
-    lab.seen[path] = (rewritten, outputs)
+    changed = rewritten(lab, path)
+    run_all(page, timeout=600)
+    save(page)
+    lab.seen[path] = (changed, any(c.get("outputs") for c in json.loads((lab.work / path).read_text())["cells"]))
     if not keep:
-        close_notebook(page, shutdown=run)
+        close_notebook(page)
+
+
+def open_and_save(lab, paths):
+    """What a student's lab does to notebooks it opens and does not run: all opened at once in tabs
+    behind the current one, each given the start page's kernel (what the lab writes on open comes
+    from the python3 kernel it connects to, which that kernel is: no kernel started and shut down for
+    them), saved with Save All once each is connected to its kernel, and closed. The copies must
+    then hold what the committed files hold. (A tab behind the current one is not drawn: the same
+    model, kernel connection and save as in front, at a third of the browser's work.)"""
+    page = lab.page
+    tabs = (f"Array.from({APP}.shell.widgets('main')).filter(function(w) {{"
+            f" return w.context && {json.dumps(paths)}.indexOf(w.context.path) >= 0; }})")
+    for path in paths:
+        page.eval(f"{APP}.commands.execute('docmanager:open', {{path: '{path}', kernel: {{id: '{lab.kernel}'}},"
+                  " options: {activate: false}}).then(() => true)")
+    page.wait_for(f"""{tabs}.length === {len(paths)} && {tabs}.every(function(w) {{ var s = w.sessionContext.session;
+        return w.context.isReady && s && s.kernel && s.kernel.connectionStatus === 'connected' && s.kernel.status === 'idle'; }})""",
+                  timeout=120)
+    page.eval(f"{APP}.commands.execute('docmanager:save-all').then(() => true)")
+    page.wait_for(f"{tabs}.every(function(w) {{ return !w.context.model.dirty; }})", timeout=60)
+    page.eval(f"{tabs}.forEach(function(w) {{ w.close(); }}); true")
+    page.wait_for(f"{tabs}.length === 0", timeout=60)
+    for path in paths:
+        lab.seen[path] = (rewritten(lab, path), None)
 
 
 def wide_3d_outputs(page):
@@ -281,6 +305,42 @@ def jog_slider_check(page):
     return moved(before, view_pixels(page, "jog")), float(value)
 
 
+CAPSTONE, JOG_CHAPTER, START = ("notebooks/11_capstone.ipynb", "notebooks/01_dh_parameters.ipynb",
+                                "notebooks/00_introduction.ipynb")
+
+
+# Every chapter and exercise is opened and saved (what a student's lab does to a file it opens; those not
+# run all at once, in tabs behind the current one); three
+# exercises (01, the first; 07, the one with a 3D view; 11, the capstone's program) and the chapters the
+# live checks below click in (00, a 3D view; 01, sympy, figures, views and the jog sliders; 11, the
+# pendant and the welding cell) are also run whole and saved, in the same lab, once: a live check finds
+# its chapter run (and runs it there itself when this test did not run first). Every exercise and
+# chapter runs under nbval (test_exercises.py, test_notebooks.py) and every chapter's page in
+# test_every_view.py; the other exercises' checks show in the lab as these three's do, and what the lab
+# saves of any of them goes to the same working folder, which is what this test holds. It is the module's
+# first test: the chapters it runs stay open for the live checks below.
+LAB_OPEN = [f"{folder}/{p.name}" for folder in ("exercises", "notebooks") for p in sorted((ROOT / folder).glob("*.ipynb"))]
+LIVE = (START, JOG_CHAPTER, CAPSTONE)
+LAB_RUN = [f"exercises/{n}.ipynb" for n in ("01_dh_parameters", "07_kinematic_simulation", "11_capstone")] + list(LIVE)
+
+
+@pytest.mark.browser
+def test_a_lab_run_that_opens_every_chapter_and_exercise_and_runs_six_leaves_git_status_clean(lab):
+    """make lab's own two steps (the working folder, then JupyterLab on it) in a real lab: every
+    chapter and exercise opened and saved (the copy holds what the committed file holds: it
+    already carries the metadata the lab writes on open), three exercises and the chapters of the live
+    checks run and saved; the project's files, as git sees them, are what they were, and the work
+    is in the working folder."""
+    open_and_save(lab, [p for p in LAB_OPEN if p not in LAB_RUN and p not in lab.seen])
+    for path in LAB_RUN:
+        visit(lab, path, keep=path in LIVE)
+    changed = [p for p in LAB_OPEN if lab.seen[p][0]]
+    assert changed == [], f"opened and saved in the lab, these differ from the committed files: {changed}"
+    assert _git_state() == lab.before, "the lab run changed files of the project"
+    for path in LAB_RUN:
+        assert lab.seen[path][1], f"{path}: the lab saved no outputs into the working copy"
+
+
 @pytest.mark.browser
 def test_make_lab_serves_the_project_and_starts_on_chapter_00(lab):
     server, page = lab.server, lab.page
@@ -320,14 +380,10 @@ def double_click_at(page, selector):
     click_at(page, selector, count=2)
 
 
-CAPSTONE, JOG_CHAPTER, START = ("notebooks/11_capstone.ipynb", "notebooks/01_dh_parameters.ipynb",
-                                "notebooks/00_introduction.ipynb")
-
-
 @pytest.mark.browser
 def test_the_capstone_pendant_moves_its_robot_when_clicked_in_the_page(lab):
     page = lab.page
-    visit(lab, CAPSTONE, run=True, keep=True)
+    visit(lab, CAPSTONE, keep=True)
     assert wide_3d_outputs(page) == 0
     jog_px, (text0, text1), replay_px, took = pendant_checks(page)
     assert jog_px > 400, f"A1 + 30 deg moved only {jog_px} pixels of the pendant's view"
@@ -344,7 +400,7 @@ def test_the_capstone_pendant_moves_its_robot_when_clicked_in_the_page(lab):
 @pytest.mark.browser
 def test_a_jog_slider_of_chapter_01_moves_its_robot_when_dragged(lab):
     page = lab.page
-    visit(lab, JOG_CHAPTER, run=True, keep=True)
+    visit(lab, JOG_CHAPTER, keep=True)
     assert wide_3d_outputs(page) == 0
     px, a1 = jog_slider_check(page)
     assert a1 > 5.0, f"the drag did not move the slider (A1 = {a1})"
@@ -475,7 +531,7 @@ def test_the_pendant_records_removes_and_refuses_through_the_page(lab, tmp_path)
 @pytest.mark.browser
 def test_the_lab_terminal_carries_no_warning_flood_and_3d_outputs_no_scrollbar(lab):
     server, page = lab.server, lab.page
-    visit(lab, START, run=True, keep=True)
+    visit(lab, START, keep=True)
     # no 3D output is wider than its cell (no horizontal scrollbar)
     assert page.eval(f"{NB}.node.querySelectorAll('.kr5-view').length") >= 1 and wide_3d_outputs(page) == 0
     log = server.log()
@@ -583,32 +639,3 @@ def _git_state():
         p = ROOT / line[3:].strip('"')
         files[line[3:]] = p.read_bytes() if p.is_file() else None
     return status, files
-
-
-# Every chapter and exercise is opened and saved (what a student's lab does to a file it opens); three
-# exercises (01, the first; 07, the one with a 3D view; 11, the capstone's program) and the chapters the
-# live checks above click in (00, a 3D view; 01, sympy, figures, views and the jog sliders; 11, the
-# pendant and the welding cell) are also run whole and saved, in the same lab, once: a live check finds
-# its chapter run (and runs it there itself when this test did not run first). Every exercise and
-# chapter runs under nbval (test_exercises.py, test_notebooks.py) and every chapter's page in
-# test_every_view.py; the other exercises' checks show in the lab as these three's do, and what the lab
-# saves of any of them goes to the same working folder, which is what this test holds.
-LAB_OPEN = [f"{folder}/{p.name}" for folder in ("exercises", "notebooks") for p in sorted((ROOT / folder).glob("*.ipynb"))]
-LIVE = (START, JOG_CHAPTER, CAPSTONE)
-LAB_RUN = [f"exercises/{n}.ipynb" for n in ("01_dh_parameters", "07_kinematic_simulation", "11_capstone")] + list(LIVE)
-
-
-@pytest.mark.browser
-def test_a_lab_run_of_every_chapter_and_exercise_leaves_git_status_clean(lab):
-    """make lab's own two steps (the working folder, then JupyterLab on it) in a real lab: every
-    chapter and exercise opened and saved (the copy holds what the committed file holds: it
-    already carries the metadata the lab writes on open), three exercises and the chapters of the live
-    checks run and saved; the project's files, as git sees them, are what they were, and the work
-    is in the working folder."""
-    for path in LAB_OPEN:
-        visit(lab, path, run=path in LAB_RUN, keep=path in LIVE)
-    rewritten = [p for p in LAB_OPEN if lab.seen[p][0]]
-    assert rewritten == [], f"opened and saved in the lab, these differ from the committed files: {rewritten}"
-    assert _git_state() == lab.before, "the lab run changed files of the project"
-    for path in LAB_RUN:
-        assert lab.seen[path][1], f"{path}: the lab saved no outputs into the working copy"
