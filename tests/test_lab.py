@@ -264,14 +264,15 @@ def pendant_checks(page, watch_s=15.0):
     after, text1 = view_pixels(page, "pendant"), readout(page, "pendant")
     click_button(page, "pendant", "record point")
     browser.kernel_done(page)
-    view_pixels(page, "pendant", settle=False)        # the view in sight, where its replay will play
-    click_button(page, "pendant", "replay", scroll=False)
-    # shots from the click on, until one differs from the one before it or from the first, or watch_s
-    # have passed since the kernel answered the click: the animation starts when the page has the new
-    # keyframes, which on a busy machine takes a while, and on an idle one it can be over before the
-    # kernel is idle again
-    page.eval(f"window.kr5answered = false; {browser.EMPTY_REQUEST}.done.then(function() {{ window.kr5answered = true; }}); true")
+    # the view in sight, where its replay will play, as it is before the click (the jogged pose: the
+    # replay ends at HOME)
     first = prev = view_pixels(page, "pendant", settle=False)
+    click_button(page, "pendant", "replay", scroll=False)
+    # shots from the click on, until one differs from the one before it or from the view before the
+    # click, or watch_s have passed since the kernel answered the click: the animation starts when the
+    # page has the new keyframes, which on a busy machine takes a while, and on an idle one it can be
+    # over before the kernel is idle again, or before a first shot after the click
+    page.eval(f"window.kr5answered = false; {browser.EMPTY_REQUEST}.done.then(function() {{ window.kr5answered = true; }}); true")
     most, start, answered = 0, time.monotonic(), None
     while most <= 400:
         if answered is None and page.eval("window.kr5answered"):
