@@ -5,7 +5,8 @@ Chromium, the widgets clicked and dragged through the page, the robot's pixels m
 Each live check is also made in a fresh kernel with the page channel taken out of the widgets
 (kr5lib.viz.live patched in the kernel to leave it out), and must then see no movement: the checks
 can fail. One JupyterLab server and one Chromium serve the whole module; a chapter that a live check
-needs is run and saved once, as part of the lab run the git status test looks at, and stays open.
+needs is run and saved once, as part of the lab run the git status test looks at, and stays open. The
+pendant's and viz.jog's own page checks run in notebooks of their own, written into the working folder.
 """
 import base64
 import io
@@ -106,32 +107,55 @@ def run_all(page, timeout=240):
     assert not errors_shown(page), errors_shown(page)
 
 
-def visit(lab, path, run, keep=False):
-    """What a student's lab does to a notebook, once per notebook and module: open it, save it (the
-    copy must then hold what the committed file holds), with run also run it whole and save it (the
-    copy must then hold outputs). A notebook that is not run is given the start page's kernel
-    (what the lab writes on open comes from the python3 kernel it connects to, which that kernel is:
-    no kernel started and shut down for it). With keep its tab stays open with its kernel (a live
-    check uses them); a notebook visited before is only brought to the front then."""
+def rewritten(lab, path):
+    """Whether the lab's saved copy of path differs from the committed file."""
     import nbformat
 
+    return nbformat.reads((lab.work / path).read_text(), 4) != nbformat.reads((ROOT / path).read_text(), 4)
+
+
+def visit(lab, path, keep=False):
+    """What a student's lab does to a notebook it runs, once per notebook and module: open it, save
+    it (the copy must then hold what the committed file holds), run it whole and save it (the copy
+    must then hold outputs). With keep its tab stays open with its kernel (a live check uses them);
+    a notebook visited before is only brought to the front then."""
     page = lab.page
     if path in lab.seen:
         if keep:
             open_notebook(page, path)
         return
-    open_notebook(page, path, kernel=None if run else lab.kernel)
+    open_notebook(page, path)
     save(page)
-    copy = lab.work / path
-    rewritten = nbformat.reads(copy.read_text(), 4) != nbformat.reads((ROOT / path).read_text(), 4)
-    outputs = None
-    if run:
-        run_all(page, timeout=600)
-        save(page)
-        outputs = any(c.get("outputs") for c in json.loads(copy.read_text())["cells"])
-    lab.seen[path] = (rewritten, outputs)
+    changed = rewritten(lab, path)
+    run_all(page, timeout=600)
+    save(page)
+    lab.seen[path] = (changed, any(c.get("outputs") for c in json.loads((lab.work / path).read_text())["cells"]))
     if not keep:
-        close_notebook(page, shutdown=run)
+        close_notebook(page)
+
+
+def open_and_save(lab, paths):
+    """What a student's lab does to notebooks it opens and does not run: all opened at once in tabs
+    behind the current one, each given the start page's kernel (what the lab writes on open comes
+    from the python3 kernel it connects to, which that kernel is: no kernel started and shut down for
+    them), saved with Save All once each is connected to its kernel, and closed. The copies must
+    then hold what the committed files hold. (A tab behind the current one is not drawn: the same
+    model, kernel connection and save as in front, at a third of the browser's work.)"""
+    page = lab.page
+    tabs = (f"Array.from({APP}.shell.widgets('main')).filter(function(w) {{"
+            f" return w.context && {json.dumps(paths)}.indexOf(w.context.path) >= 0; }})")
+    for path in paths:
+        page.eval(f"{APP}.commands.execute('docmanager:open', {{path: '{path}', kernel: {{id: '{lab.kernel}'}},"
+                  " options: {activate: false}}).then(() => true)")
+    page.wait_for(f"""{tabs}.length === {len(paths)} && {tabs}.every(function(w) {{ var s = w.sessionContext.session;
+        return w.context.isReady && s && s.kernel && s.kernel.connectionStatus === 'connected' && s.kernel.status === 'idle'; }})""",
+                  timeout=120)
+    page.eval(f"{APP}.commands.execute('docmanager:save-all').then(() => true)")
+    page.wait_for(f"{tabs}.every(function(w) {{ return !w.context.model.dirty; }})", timeout=60)
+    page.eval(f"{tabs}.forEach(function(w) {{ w.close(); }}); true")
+    page.wait_for(f"{tabs}.length === 0", timeout=60)
+    for path in paths:
+        lab.seen[path] = (rewritten(lab, path), None)
 
 
 def wide_3d_outputs(page):
@@ -151,13 +175,18 @@ def cell_index(page, tag):
     return page.eval(f"{NB}.content.widgets.findIndex(w => w.node.getAttribute('data-kr5-test') === '{tag}')")
 
 
-def control_run(page, index):
-    """The negative control's notebook: outputs cleared, a fresh kernel in which the widgets carry no
-    channel, and only the chapter's first code cell (its imports) and the widget's cell (at index) run."""
+def without_channel(page):
+    """The current notebook's outputs cleared and its kernel restarted with the widgets carrying no channel."""
     page.eval(f"{APP}.commands.execute('notebook:clear-all-cell-outputs').then(() => true)")
     page.eval(f"{KERNEL}.restart().then(() => true)")
     page.wait_for(browser.KERNEL_READY + f" && {KERNEL}.status === 'idle'", timeout=90)
     page.eval(f"{KERNEL}.requestExecute({{code: {DROP_CHANNEL!r}}}).done.then(() => true)")
+
+
+def control_run(page, index):
+    """The negative control's notebook: outputs cleared, a fresh kernel in which the widgets carry no
+    channel, and only the chapter's first code cell (its imports) and the widget's cell (at index) run."""
+    without_channel(page)
     first = page.eval(f"{NB}.content.widgets.findIndex(w => w.model.type === 'code' && w.model.sharedModel.source.trim())")
     assert 0 <= first < index, (first, index)
     for i in (first, index):
@@ -235,14 +264,15 @@ def pendant_checks(page, watch_s=15.0):
     after, text1 = view_pixels(page, "pendant"), readout(page, "pendant")
     click_button(page, "pendant", "record point")
     browser.kernel_done(page)
-    view_pixels(page, "pendant", settle=False)        # the view in sight, where its replay will play
-    click_button(page, "pendant", "replay", scroll=False)
-    # shots from the click on, until one differs from the one before it or from the first, or watch_s
-    # have passed since the kernel answered the click: the animation starts when the page has the new
-    # keyframes, which on a busy machine takes a while, and on an idle one it can be over before the
-    # kernel is idle again
-    page.eval(f"window.kr5answered = false; {browser.EMPTY_REQUEST}.done.then(function() {{ window.kr5answered = true; }}); true")
+    # the view in sight, where its replay will play, as it is before the click (the jogged pose: the
+    # replay ends at HOME)
     first = prev = view_pixels(page, "pendant", settle=False)
+    click_button(page, "pendant", "replay", scroll=False)
+    # shots from the click on, until one differs from the one before it or from the view before the
+    # click, or watch_s have passed since the kernel answered the click: the animation starts when the
+    # page has the new keyframes, which on a busy machine takes a while, and on an idle one it can be
+    # over before the kernel is idle again, or before a first shot after the click
+    page.eval(f"window.kr5answered = false; {browser.EMPTY_REQUEST}.done.then(function() {{ window.kr5answered = true; }}); true")
     most, start, answered = 0, time.monotonic(), None
     while most <= 400:
         if answered is None and page.eval("window.kr5answered"):
@@ -274,6 +304,42 @@ def jog_slider_check(page):
     browser.kernel_done(page)
     value = page.eval(f"{NB}.node.querySelector('[data-kr5-test=jog] .widget-slider .widget-readout').textContent")
     return moved(before, view_pixels(page, "jog")), float(value)
+
+
+CAPSTONE, JOG_CHAPTER, START = ("notebooks/11_capstone.ipynb", "notebooks/01_dh_parameters.ipynb",
+                                "notebooks/00_introduction.ipynb")
+
+
+# Every chapter and exercise is opened and saved (what a student's lab does to a file it opens; those not
+# run all at once, in tabs behind the current one); three
+# exercises (01, the first; 07, the one with a 3D view; 11, the capstone's program) and the chapters the
+# live checks below click in (00, a 3D view; 01, sympy, figures, views and the jog sliders; 11, the
+# pendant and the welding cell) are also run whole and saved, in the same lab, once: a live check finds
+# its chapter run (and runs it there itself when this test did not run first). Every exercise and
+# chapter runs under nbval (test_exercises.py, test_notebooks.py) and every chapter's page in
+# test_every_view.py; the other exercises' checks show in the lab as these three's do, and what the lab
+# saves of any of them goes to the same working folder, which is what this test holds. It is the module's
+# first test: the chapters it runs stay open for the live checks below.
+LAB_OPEN = [f"{folder}/{p.name}" for folder in ("exercises", "notebooks") for p in sorted((ROOT / folder).glob("*.ipynb"))]
+LIVE = (START, JOG_CHAPTER, CAPSTONE)
+LAB_RUN = [f"exercises/{n}.ipynb" for n in ("01_dh_parameters", "07_kinematic_simulation", "11_capstone")] + list(LIVE)
+
+
+@pytest.mark.browser
+def test_a_lab_run_that_opens_every_chapter_and_exercise_and_runs_six_leaves_git_status_clean(lab):
+    """make lab's own two steps (the working folder, then JupyterLab on it) in a real lab: every
+    chapter and exercise opened and saved (the copy holds what the committed file holds: it
+    already carries the metadata the lab writes on open), three exercises and the chapters of the live
+    checks run and saved; the project's files, as git sees them, are what they were, and the work
+    is in the working folder."""
+    open_and_save(lab, [p for p in LAB_OPEN if p not in LAB_RUN and p not in lab.seen])
+    for path in LAB_RUN:
+        visit(lab, path, keep=path in LIVE)
+    changed = [p for p in LAB_OPEN if lab.seen[p][0]]
+    assert changed == [], f"opened and saved in the lab, these differ from the committed files: {changed}"
+    assert _git_state() == lab.before, "the lab run changed files of the project"
+    for path in LAB_RUN:
+        assert lab.seen[path][1], f"{path}: the lab saved no outputs into the working copy"
 
 
 @pytest.mark.browser
@@ -315,14 +381,10 @@ def double_click_at(page, selector):
     click_at(page, selector, count=2)
 
 
-CAPSTONE, JOG_CHAPTER, START = ("notebooks/11_capstone.ipynb", "notebooks/01_dh_parameters.ipynb",
-                                "notebooks/00_introduction.ipynb")
-
-
 @pytest.mark.browser
 def test_the_capstone_pendant_moves_its_robot_when_clicked_in_the_page(lab):
     page = lab.page
-    visit(lab, CAPSTONE, run=True, keep=True)
+    visit(lab, CAPSTONE, keep=True)
     assert wide_3d_outputs(page) == 0
     jog_px, (text0, text1), replay_px, took = pendant_checks(page)
     assert jog_px > 400, f"A1 + 30 deg moved only {jog_px} pixels of the pendant's view"
@@ -339,7 +401,7 @@ def test_the_capstone_pendant_moves_its_robot_when_clicked_in_the_page(lab):
 @pytest.mark.browser
 def test_a_jog_slider_of_chapter_01_moves_its_robot_when_dragged(lab):
     page = lab.page
-    visit(lab, JOG_CHAPTER, run=True, keep=True)
+    visit(lab, JOG_CHAPTER, keep=True)
     assert wide_3d_outputs(page) == 0
     px, a1 = jog_slider_check(page)
     assert a1 > 5.0, f"the drag did not move the slider (A1 = {a1})"
@@ -350,10 +412,127 @@ def test_a_jog_slider_of_chapter_01_moves_its_robot_when_dragged(lab):
     assert a1 > 5.0 and px < 30, (a1, px)
 
 
+# --- page checks on notebooks of their own, written into the lab's working folder ----------------
+
+def open_scratch(lab, name, notebook):
+    """Write notebook (a dict) as scratch/NAME into the lab's working folder and open it in the lab,
+    with a kernel of its own; returns its path."""
+    path = f"scratch/{name}"
+    (lab.work / "scratch").mkdir(exist_ok=True)
+    (lab.work / path).write_text(json.dumps(notebook))
+    open_notebook(lab.page, path)
+    return path
+
+
+@pytest.mark.browser
+def test_the_sliders_of_viz_jog_move_the_robot_live_in_the_lab(lab):
+    """The whole live path: JupyterLab, the jog sliders' kernel callback, the page channel, the view;
+    without the channel the view stays where it is while the slider's value reaches the page."""
+    page = lab.page
+    open_scratch(lab, "live.ipynb", browser.JOG_NOTEBOOK)
+    try:
+        browser.run_jog_notebook(page)
+        assert page.eval(browser.A1_PROBE) == pytest.approx(1.0)          # A1 = 0 at the start
+        waited = [browser.move_a1_and_wait(page, a1) for a1 in (60.0, -120.0)]
+        assert all(0 <= ms < 5000 for ms in waited), f"the view did not follow the slider: {waited} ms"
+
+        # the control: the same move in a fresh kernel whose sliders carry no channel, watched three
+        # times as long as the slowest move above took (at least 2 s)
+        without_channel(page)
+        browser.run_jog_notebook(page)
+        watch_ms = max(2000, 3 * max(waited))
+        assert browser.move_a1_and_wait(page, 60.0, timeout_ms=watch_ms) == -1, "the view moved without the channel"
+        browser.kernel_done(page)
+        assert page.eval(f"parseFloat({NB}.content.node.querySelector('.widget-slider .widget-readout').textContent)") == 60.0
+    finally:
+        close_notebook(page)
+
+
+PENDANT_NOTEBOOK = {
+    "cells": [{"cell_type": "code", "metadata": {}, "execution_count": None, "outputs": [],
+               "source": "from kr5lib.pendant import Pendant, PendantPanel\n"
+                         "panel = PendantPanel(Pendant())\npanel.show()"}],
+    "metadata": {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"}},
+    "nbformat": 4, "nbformat_minor": 5,
+}
+
+# what a student's hand does, through the current notebook's own elements: a click on a button, a
+# value typed into a number field (then Enter), a choice in a drop-down; and what it shows in its status
+PAGE_JS = r"""
+window.kr5pen = {
+  all: function(selector) { return Array.from(window.jupyterapp.shell.currentWidget.content.node.querySelectorAll(selector)); },
+  button: function(text) { return kr5pen.all('button').filter(function(b) { return b.textContent.trim() === text; })[0]; },
+  click: function(text) { var b = kr5pen.button(text); b.scrollIntoView({block: 'center'}); b.click(); return true; },
+  field: function(label) { return kr5pen.all('.widget-inline-hbox')
+      .filter(function(w) { var l = w.querySelector('label'); return l && l.textContent.trim() === label; })[0]; },
+  type: function(label, value) { var input = kr5pen.field(label).querySelector('input');
+      input.focus(); input.value = String(value);
+      input.dispatchEvent(new Event('input', {bubbles: true}));
+      input.dispatchEvent(new KeyboardEvent('keydown', {key: 'Enter', keyCode: 13, bubbles: true}));
+      input.dispatchEvent(new Event('change', {bubbles: true})); input.blur(); return true; },
+  choose: function(label, value) { var s = kr5pen.field(label).querySelector('select');
+      s.value = value; s.dispatchEvent(new Event('change', {bubbles: true})); return true; },
+  status: function() { var h = kr5pen.all('.widget-html')
+      .filter(function(w) { return w.textContent.indexOf('S ') >= 0 && w.querySelector('ol'); })[0];
+      if (!h) { return null; } var span = h.querySelector('span');
+      return {text: h.textContent, points: Array.from(h.querySelectorAll('li')).map(function(l) { return l.textContent; }),
+              color: span ? getComputedStyle(span).color : null}; }
+};
+true"""
+
+
+@pytest.mark.browser
+def test_the_pendant_records_removes_and_refuses_through_the_page(lab, tmp_path):
+    """Clicked and typed into in the lab: a PTP and a LIN recorded with their own speeds, the
+    last one removed, a bad PTP speed refused at once, naming the point, in red."""
+    page = lab.page
+    open_scratch(lab, "pendant.ipynb", PENDANT_NOTEBOOK)
+    try:
+        page.eval(f"{APP}.commands.execute('notebook:run-all-cells')")
+        page.eval(PAGE_JS)
+        page.wait_for("kr5pen.all('button').length >= 12", timeout=180)
+        page.wait_for("kr5pen.status() !== null", timeout=60)
+
+        def status_shows(text, timeout=60):
+            page.wait_for(f"(kr5pen.status() || {{text: ''}}).text.indexOf({json.dumps(text)}) >= 0", timeout=timeout)
+            return page.eval("kr5pen.status()")
+
+        assert status_shows("wrist singularity")["points"] == []          # empty, and it says why at HOME
+        page.eval("kr5pen.click('A5 to 30 deg')")
+        page.wait_for("(kr5pen.status() || {text: 'wrist singularity'}).text.indexOf('wrist singularity') < 0")
+        page.eval("kr5pen.click('+')")                                   # A1 + 10
+        page.eval("kr5pen.type('PTP %', 40)")
+        browser.kernel_done(page)                          # the typed value has reached the panel
+        page.eval("kr5pen.click('record point')")
+        st = status_shows("recorded P1: PTP at 40 %")
+        assert st["color"] == "rgb(26, 127, 55)" and len(st["points"]) == 1   # green: done
+        page.eval("kr5pen.click('+')")
+        page.eval("kr5pen.choose('record as', 'LIN')")
+        page.eval("kr5pen.type('LIN m/s', 0.3)")
+        browser.kernel_done(page)                          # the typed value has reached the panel
+        page.eval("kr5pen.click('record point')")
+        st = status_shows("recorded P2: LIN at 0.3 m/s")
+        assert [p.split(" [")[0] + " at " + p.split(" at ")[-1] for p in st["points"]] == ["PTP at 40 %", "LIN at 0.3 m/s"]
+        page.eval("kr5pen.click('remove last point')")
+        assert len(status_shows("removed P2")["points"]) == 1
+        page.eval("kr5pen.choose('record as', 'PTP')")
+        page.eval("kr5pen.type('PTP %', 0.1)")
+        browser.kernel_done(page)                          # the typed value has reached the panel
+        page.eval("kr5pen.click('record point')")
+        st = status_shows("not recorded: P2 (PTP): speed 0.1 % is outside 1..100 %")
+        assert st["color"] == "rgb(187, 0, 0)" and len(st["points"]) == 1   # red: refused, nothing added
+    except Exception:
+        shot = page.call("Page.captureScreenshot", format="png", captureBeyondViewport=True)["data"]
+        (tmp_path / "pendant.png").write_bytes(base64.b64decode(shot))          # to look at
+        raise
+    finally:
+        close_notebook(page)
+
+
 @pytest.mark.browser
 def test_the_lab_terminal_carries_no_warning_flood_and_3d_outputs_no_scrollbar(lab):
     server, page = lab.server, lab.page
-    visit(lab, START, run=True, keep=True)
+    visit(lab, START, keep=True)
     # no 3D output is wider than its cell (no horizontal scrollbar)
     assert page.eval(f"{NB}.node.querySelectorAll('.kr5-view').length") >= 1 and wide_3d_outputs(page) == 0
     log = server.log()
@@ -461,32 +640,3 @@ def _git_state():
         p = ROOT / line[3:].strip('"')
         files[line[3:]] = p.read_bytes() if p.is_file() else None
     return status, files
-
-
-# Every chapter and exercise is opened and saved (what a student's lab does to a file it opens); three
-# exercises (01, the first; 07, the one with a 3D view; 11, the capstone's program) and the chapters the
-# live checks above click in (00, a 3D view; 01, sympy, figures, views and the jog sliders; 11, the
-# pendant and the welding cell) are also run whole and saved, in the same lab, once: a live check finds
-# its chapter run (and runs it there itself when this test did not run first). Every exercise and
-# chapter runs under nbval (test_exercises.py, test_notebooks.py) and every chapter's page in
-# test_every_view.py; the other exercises' checks show in the lab as these three's do, and what the lab
-# saves of any of them goes to the same working folder, which is what this test holds.
-LAB_OPEN = [f"{folder}/{p.name}" for folder in ("exercises", "notebooks") for p in sorted((ROOT / folder).glob("*.ipynb"))]
-LIVE = (START, JOG_CHAPTER, CAPSTONE)
-LAB_RUN = [f"exercises/{n}.ipynb" for n in ("01_dh_parameters", "07_kinematic_simulation", "11_capstone")] + list(LIVE)
-
-
-@pytest.mark.browser
-def test_a_lab_run_of_every_chapter_and_exercise_leaves_git_status_clean(lab):
-    """make lab's own two steps (the working folder, then JupyterLab on it) in a real lab: every
-    chapter and exercise opened and saved (the copy holds what the committed file holds: it
-    already carries the metadata the lab writes on open), three exercises and the chapters of the live
-    checks run and saved; the project's files, as git sees them, are what they were, and the work
-    is in the working folder."""
-    for path in LAB_OPEN:
-        visit(lab, path, run=path in LAB_RUN, keep=path in LIVE)
-    rewritten = [p for p in LAB_OPEN if lab.seen[p][0]]
-    assert rewritten == [], f"opened and saved in the lab, these differ from the committed files: {rewritten}"
-    assert _git_state() == lab.before, "the lab run changed files of the project"
-    for path in LAB_RUN:
-        assert lab.seen[path][1], f"{path}: the lab saved no outputs into the working copy"
