@@ -35,10 +35,9 @@ FLAGS = [
     "--no-first-run", "--hide-scrollbars", "--mute-audio",
     # the page composited in software rather than through SwiftShader's GL: a page of five 3D views
     # drawn once cost its GPU process 2.2 s of CPU against 10.9 s; a chapter's page 6.6 s against 14.6
-    # s to load; JupyterLab about half (chapter 07 run in the lab, 4.9-5.5 s against 8.8-9.4 s)
+    # s to load; JupyterLab's page about half (chapter 07 run in the lab, 4.9-5.5 s against 8.8-9.4 s)
     "--disable-gpu-compositing",
 ]
-LAB_FLAGS = FLAGS       # JupyterLab's page: the same flags
 
 
 def available():
@@ -246,7 +245,7 @@ def chromium(url, width=1200, height=900):
     chrome = None
     try:
         dbg_port = free_port()
-        chrome = subprocess.Popen([CHROMIUM, *LAB_FLAGS, f"--user-data-dir={profile}",
+        chrome = subprocess.Popen([CHROMIUM, *FLAGS, f"--user-data-dir={profile}",
                                    f"--remote-debugging-port={dbg_port}", f"--window-size={width},{height}", url],
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                   env=dict(os.environ, HOME=profile), preexec_fn=die_with_parent)

@@ -133,9 +133,8 @@ def executed_notebook(result: dict):
 # workers, each long test starts early on one of them.
 _VIEWS = "tests/test_every_view.py::test_every_3d_output_of_the_chapter_draws_and_every_formula_is_typeset"
 LONG_FIRST = (
+    "tests/test_lab.py::",              # its first test, the lab run, is the longest of the suite
     "tests/test_exercises.py::",
-    "tests/test_lab.py::test_a_lab_run_of_every_chapter_and_exercise_leaves_git_status_clean",
-    "tests/test_lab.py::",
     "tests/test_hub.py::",
     f"{_VIEWS}[11_capstone]",
     "tests/test_grade_attacks.py::",
@@ -148,7 +147,6 @@ LONG_FIRST = (
     "tests/test_chapter_text.py::",
     "tests/test_project.py::",
     "tests/test_viz_cell.py::",
-    "tests/test_pendant.py::",
     "tests/test_doctests.py::",
     "tests/test_site.py::",
 )
