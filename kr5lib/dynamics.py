@@ -83,10 +83,10 @@ def payload_model(payload):
     The payload's inertia (in the flange frame) is moved into A6's joint frame by the flange's
     placement and added to the link's; the URDF and the course's own model stay as they are.
     """
-    k = None if payload is None else payload.key()
-    if k not in _PAYLOAD_MODELS and payload is None:
-        _PAYLOAD_MODELS[k] = model.load()           # the course's own: looked up once, not at every call
-    elif k not in _PAYLOAD_MODELS:
+    if payload is None:
+        return model.load()
+    k = payload.key()
+    if k not in _PAYLOAD_MODELS:
         import pinocchio as pin
 
         base, _ = model.load()

@@ -281,6 +281,9 @@ def load(urdf_path=URDF_PATH):
         >>> [m.names[i] for i in range(1, 7)]
         ['A1', 'A2', 'A3', 'A4', 'A5', 'A6']
     """
+    given = os.fspath(urdf_path)
+    if given in _LOADED and os.path.isabs(given):      # an absolute path met before: no lookup of it again
+        return _LOADED[given]
     key = os.fspath(Path(urdf_path).resolve())
     if key not in _LOADED:
         import pinocchio as pin  # only here: kinematics and KRL start without it
@@ -289,6 +292,8 @@ def load(urdf_path=URDF_PATH):
             raise FileNotFoundError(f"{key}: no URDF here; run `python -m kr5lib.meshes meshes`")
         m = pin.buildModelFromUrdf(key)
         _LOADED[key] = (m, m.createData())
+    if os.path.isabs(given):
+        _LOADED[given] = _LOADED[key]
     return _LOADED[key]
 
 
