@@ -270,6 +270,14 @@ def test_a_formula_left_untypeset_is_found(site, browser):
     assert found["errors"] >= 1, found
 
 
+# The k-th view's viewer (kr5lib.page keeps each view's panes in window.kr5viewers), or null; with
+# pause, every animation playing on the page paused first (meshcat's own pause).
+_VIEWER_OF = """function(k, pause){ var pane = document.querySelectorAll('.kr5-view')[k].firstElementChild, found = null;
+    Object.keys(window.kr5viewers || {}).forEach(function(id){ window.kr5viewers[id].panes.forEach(function(p){
+        if (pause && p.viewer.animator.playing) { p.viewer.animator.pause(); }
+        if (p.pane === pane) { found = p.viewer; } }); });
+    return found; }"""
+
 # The k-th view's viewer on the page (null until it has started): the frames it has drawn (three.js
 # counts them), whether a frame is due (needs_render), its animation's time (the furthest of its clips),
 # its length, whether it plays and the time meshcat last showed it at (at its length once it has played
@@ -278,17 +286,14 @@ def test_a_formula_left_untypeset_is_found(site, browser):
 # in software delays them by seconds. With to_end=s, the view's animation, if it plays, is taken to s
 # seconds before its end (meshcat's seek), from where it plays to its end by itself.
 _VIEWER_STATE = """(function(k, pause, to_end){
-    var pane = document.querySelectorAll('.kr5-view')[k].firstElementChild, found = null;
-    Object.keys(window.kr5viewers || {}).forEach(function(id){ window.kr5viewers[id].panes.forEach(function(p){
-        if (pause && p.viewer.animator.playing) { p.viewer.animator.pause(); }
-        if (p.pane === pane) { found = p.viewer; } }); });
+    var found = (__VIEWER_OF__)(k, pause);
     if (!found) { return null; }
     var a = found.animator;
     if (to_end !== null && a.playing && a.time < a.duration - to_end) { a.seek(a.duration - to_end); }
     return {frames: found.renderer.info.render.frame, due: !!found.needs_render, playing: a.playing,
             time: a.actions.reduce(function(m, x) { return Math.max(m, x.time); }, 0), duration: a.duration,
             shown_at: a.time};
-})(%d, %s, %s)"""
+})(%d, %s, %s)""".replace("__VIEWER_OF__", _VIEWER_OF)
 
 
 def viewer_state(page, k, pause=False, to_end=None):
@@ -318,9 +323,7 @@ def wait_drawn(page, k, timeout_s=30, pause=True):
 # frame drawn now. With it what a screenshot would also show: the canvas laid out at its pane's size
 # and in sight, not covered (the element at its centre is the canvas). null before the viewer starts.
 _CANVAS = """(function(k){
-    var pane = document.querySelectorAll('.kr5-view')[k].firstElementChild, found = null;
-    Object.keys(window.kr5viewers || {}).forEach(function(id){ window.kr5viewers[id].panes.forEach(function(p){
-        if (p.pane === pane) { found = p.viewer; } }); });
+    var pane = document.querySelectorAll('.kr5-view')[k].firstElementChild, found = (__VIEWER_OF__)(k, false);
     if (!found) { return null; }
     var canvas = found.renderer.domElement, r = canvas.getBoundingClientRect(), p = pane.getBoundingClientRect();
     var top = document.elementFromPoint(r.left + r.width / 2, r.top + r.height / 2), kept = found.kr5Kept;
@@ -328,7 +331,7 @@ _CANVAS = """(function(k){
         found.render(); kept = found.kr5Keeps ? found.kr5Kept : {png: canvas.toDataURL('image/png')}; }
     return {png: kept.png, css: [r.width, r.height], pane: [p.width, p.height],
             buffer: [canvas.width, canvas.height], ratio: window.devicePixelRatio, on_top: top === canvas};
-})(%d)"""
+})(%d)""".replace("__VIEWER_OF__", _VIEWER_OF)
 
 # Every viewer on the page keeps the picture of each frame it draws from now on (read in the task that
 # draws it), for _CANVAS: the frame a view draws when it comes into sight is read as it is drawn, not
